@@ -33,7 +33,11 @@ from typing import Any
 
 from hsuav.identity import IdentityError
 
-OUTPUT_VERSION = 1
+# History: 1, the first recorded version (session 3's scenes, auto-exposure, visibility redraws);
+# 2, motion-blurred frames of stratified-sampler presets (default, high) render each sub-frame at
+# RenderQuality.subframe_spp (never below the sampler's strata floor) instead of spp / subframes.
+# Draft frames (independent sampler), and so tests/data/tiny.yaml's fingerprint, are unchanged.
+OUTPUT_VERSION = 2
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 
 

@@ -15,7 +15,8 @@ Events (hsuav.generator.specs.Event) and how they act:
   exposure_step   exposure times `factor` from the event frame on (auto-exposure reacting)
   motion_blur     around the fastest stretch of the trajectory the exposure becomes
                   `exposure_s` behind an ND filter that keeps the signal level; each frame is the
-                  average of `subframes` renders spread over the exposure (same total spp)
+                  average of `subframes` renders spread over the exposure (each at
+                  RenderQuality.subframe_spp samples)
   leave_view      the path leaves the frame during the window and comes back
   distractor      a second UAV near the target's path, or a few birds crossing near it
   camera_pan      the boresight turns by (yaw_fov, pitch_fov) fields of view over the window

@@ -81,6 +81,11 @@ def check_count(sampler: str, n: int, what: str) -> int:
 
 SPP_FIELDS = ("cube_sun_spp", "cube_sky_spp", "pan_sun_spp", "pan_sky_spp")
 
+# Fewest samples per render call at which a stratified sampler keeps its wavelength strata
+# (RenderQuality.subframe_spp has the measurement): the cube's 25 narrow position channels need
+# 64, the broad pan channel 16.
+STRATA_FLOOR = {"cube": 64, "pan": 16}
+
 
 class RenderQuality(BaseModel):
     """Samplers and samples per pixel per sensor and light pass, and the noise budget they meet.
@@ -146,6 +151,28 @@ class RenderQuality(BaseModel):
     def spp(self, sensor: str) -> int:
         """Samples per pixel summed over the light passes (a cost proxy)."""
         return sum(self.passes(sensor).values())
+
+    def subframe_spp(self, sensor: str, which: str, subframes: int) -> int:
+        """Samples per pixel of one of `subframes` motion-blur renders of pass `which`.
+
+        The independent sampler splits the pass's count (same total spp): averaging m
+        independent renders of n / m samples is one render of n. A stratified sampler does not
+        split without loss: each render call is its own randomised point set, and below a floor
+        the ldsampler's wavelength strata break down (building 160x88 cube sun pass, MC CV of
+        the 729 nm position channel: 2.1 % at 1 x 64 spp, 16 % at 4 x 16, 32 % at 1 x 16,
+        1.0 % at both 1 x 256 and 4 x 64; pan 2.2 % at 1 x 16, 3.3 % at 4 x 4). So a sub-frame
+        renders n / m rounded down to an honoured count, but never fewer than
+        min(n, STRATA_FLOOR[sensor]): a blurred frame then costs up to m times a sharp one."""
+        n = self.passes(sensor)[which]
+        if subframes <= 1:
+            return n
+        if self.sampler == "independent":
+            return n // subframes
+        floor = min(n, STRATA_FLOOR["pan" if sensor == "pan" else "cube"])
+        k = n // subframes
+        while k > floor and not HONOURED[self.sampler](k):
+            k -= 1
+        return max(k, floor)
 
     @classmethod
     def preset(cls, name: str) -> RenderQuality:
@@ -446,23 +473,28 @@ class SceneRenderer:
             out = img if out is None else out + img
         return out
 
-    def render(self, kind: str, seed: int, spp_divisor: int = 1) -> np.ndarray:
-        """Film of sensor `kind` summed over the light passes, float32 (H, W, C)."""
+    def render(self, kind: str, seed: int, subframes: int = 1) -> np.ndarray:
+        """Film of sensor `kind` summed over the light passes, float32 (H, W, C), as one of
+        `subframes` motion-blur renders (RenderQuality.subframe_spp sets its count)."""
+        q = self.quality
         return self.combine(
-            {p: self.render_pass(kind, p, seed, spp_divisor) for p in self.pass_names()}
+            {
+                p: self.render_pass(kind, p, seed, spp=q.subframe_spp(kind, p, subframes))
+                for p in self.pass_names()
+            }
         )
 
-    def render_cube(self, seed: int, spp_divisor: int = 1) -> np.ndarray:
+    def render_cube(self, seed: int, subframes: int = 1) -> np.ndarray:
         """(H, W, 25) film values per mosaic position (integral of L * r_k)."""
-        return self.render("cube", seed, spp_divisor)
+        return self.render("cube", seed, subframes)
 
-    def render_pan(self, seed: int, spp_divisor: int = 1) -> np.ndarray:
+    def render_pan(self, seed: int, subframes: int = 1) -> np.ndarray:
         """(Hp, Wp) pan film values."""
-        return self.render("pan", seed, spp_divisor)[..., 0]
+        return self.render("pan", seed, subframes)[..., 0]
 
-    def render_hires(self, seed: int, spp_divisor: int = 1) -> np.ndarray:
+    def render_hires(self, seed: int, subframes: int = 1) -> np.ndarray:
         """(Hp, Wp, 25) position film values on the pan grid (needs hires=True)."""
-        return self.render("hires", seed, spp_divisor)
+        return self.render("hires", seed, subframes)
 
     def render_mask(self, names: list[str] | None = None) -> np.ndarray:
         """(H, W) bool: pixels whose centre ray first hits one of `names` (default: the target).

@@ -2,7 +2,8 @@
 
 Objects move between frames through `mi.traverse(scene)` + `params.update()` (1-2 ms), never by
 reloading the scene (~1.7 s; DESIGN.md). A motion-blurred frame averages `subframes` renders at
-times spread over its exposure, each with spp / subframes samples (same total spp); its visible
+times spread over its exposure, each with the count RenderQuality.subframe_spp gives (spp /
+subframes with the independent sampler; never below the stratified sampler's floor); its visible
 box is the box of the union of the sub-frame masks, its amodal box the union of the sub-frame
 projections, and MB is set when that streak is longer than 1 px.
 

@@ -238,3 +238,16 @@ def test_control_variate_frames_keep_honoured_counts_under_motion_blur():
     assert still_divisor(q, "pan", "sun", 1) == 4  # 16 / 4 = 4: honoured
     assert still_divisor(q, "pan", "sun", 4) == 1  # 4 sub-frames: 4 spp each, no further cut
     assert still_divisor(q, "cube", "sky", 4) == 4  # 64 / 4 / 4 = 4
+
+
+def test_motion_blur_subframes_keep_the_stratified_samplers_floor():
+    """Known counts of RenderQuality.subframe_spp: the independent sampler splits the pass's
+    count; ldsampler splits only down to its strata floor (cube 64, pan 16)."""
+    default, high, draft = (RenderQuality.preset(n) for n in ("default", "high", "draft"))
+    assert default.subframe_spp("cube", "sun", 1) == 64
+    assert default.subframe_spp("cube", "sun", 4) == 64  # 4 x 16 would lose the strata
+    assert default.subframe_spp("pan", "sky", 4) == 16
+    assert high.subframe_spp("cube", "sky", 4) == 64  # 256 / 4
+    assert high.subframe_spp("hires", "sun", 2) == 64  # 128 is not a power of 4: down to 64
+    assert high.subframe_spp("pan", "sun", 4) == 16
+    assert draft.subframe_spp("cube", "sun", 4) == 2  # independent: 8 / 4, same total

@@ -113,24 +113,11 @@ def rendered_backgrounds(tmp_path_factory):
     return base / "dataset"
 
 
-# building: since session 3's scene and preset changes (coated glazing on every window,
-# auto-exposure, shared light-pass seeds; which one is not yet isolated) the default preset
-# leaves Monte Carlo noise of p95 ~8x the sensor noise in the rendered radiance (meta.json
-# render.mc_over_sensor_p95), and the 'clean' cube carries that MC noise too. The denoiser
-# removes it, which scores as error against such a reference (gain -0.5 dB; std of out - clean
-# 40 DN against 19.5 for noisy - clean). Strict: once the render noise on building is back under
-# the budget (issue 13) this case passes and the mark must go.
-BUILDING_REFERENCE_TOO_NOISY = pytest.mark.xfail(
-    strict=True,
-    reason="building's clean reference carries MC noise above the sensor noise (issue 13)",
-)
-
-
 @pytest.mark.render
 @pytest.mark.parametrize(
     "background",
     [
-        pytest.param("building", marks=BUILDING_REFERENCE_TOO_NOISY),
+        "building",
         "tile",
         "glass",
         "sky",
