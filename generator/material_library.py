@@ -11,7 +11,9 @@ Reflectances become `diffuse` BSDFs with explicit `regular` spectra. Special mat
   interface index n chosen so that the normal-incidence reflectance is the coating reflectance
   R0 = ((n - 1) / (n + 1))^2 (Fresnel equations at normal incidence, Hecht, Optics, 5th ed.,
   eq. 4.67): the specular reflectance rises from R0 to 1 at grazing angles as a real coated
-  glazing's does (a constant-weight mirror, the model before issue 15, does not);
+  glazing's does (a constant-weight mirror, the model before issue 15, does not); the room
+  behind is seen through the interface with its internal-reflection series (non-negative for
+  every coating reflectance: tests/generator/test_glass.py);
 * ``aluminium``: `roughconductor` (alpha 0.15) with aluminium n, k (Rakic 1995);
 * ``propeller_disc`` (carbon-black plastic), ``propeller_disc_nir_black`` (dye-coloured black,
   bright in the NIR), ``propeller_disc_red``, ``propeller_disc_white``: a spinning propeller seen
@@ -116,7 +118,11 @@ def bsdf(name: str, coating_reflectance: float = 0.3) -> dict:
             "int_ior": coating_ior(coating_reflectance),
             "ext_ior": 1.0,
             "diffuse_reflectance": mitsuba_spectrum(reflectance("interior_dark")),
-            "nonlinear": False,
+            # the internal-reflection series d / (1 - d F_dr,int) (Mitsuba's `nonlinear`), not
+            # its linear form d / (1 - F_dr,int): the latter divides by a negative number once
+            # the diffuse Fresnel fit passes 1 (n >~ 4, coating R0 >~ 0.36) and gave negative
+            # radiance on most glazing pixels (found by issue 15 session 4's metering check)
+            "nonlinear": True,
         }
     if name == "aluminium":
         return {

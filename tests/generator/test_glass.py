@@ -91,3 +91,30 @@ def test_the_reflection_record_is_mitsubas_specular_bounce():
     assert mitsuba_px >= 4
     assert abs(ours.pixels - mitsuba_px) <= max(1, 0.05 * mitsuba_px)
     assert ours.allowed > 0  # the ideal mirror image (no tilt) lies on the facade too
+
+
+@pytest.mark.parametrize("r0", [0.1, 0.25, 0.36, 0.45, 0.6])
+def test_the_room_behind_the_glazing_never_has_negative_radiance(r0):
+    """The diffuse part of the coated glazing (the dark room seen through the coating) is
+    non-negative and at most the bare room's Lambertian value, for every coating reflectance of
+    the spec range and beyond (Mitsuba's linear `plastic` form went negative above R0 ~ 0.36)."""
+    import drjit as dr
+
+    from hsuav.generator import mitsuba_setup
+
+    mi = mitsuba_setup.load()
+    bsdf = mi.load_dict(lib.bsdf("reflective_glazing", r0))
+    room = mi.load_dict(
+        {"type": "diffuse", "reflectance": lib.bsdf("interior_dark")["reflectance"]}
+    )
+    si = dr.zeros(mi.SurfaceInteraction3f)
+    si.wi = mi.Vector3f(0.0, 0.0, 1.0)
+    si.wavelengths = mi.Spectrum([700.0, 800.0, 900.0, 950.0])  # inside the 600-1000 nm tables
+    for deg in (5.0, 40.0, 75.0):
+        th = np.radians(deg)
+        wo = mi.Vector3f(float(np.sin(th)), 0.0, float(np.cos(th)))
+        value = np.array(bsdf.eval(mi.BSDFContext(), si, wo))
+        bare = np.array(room.eval(mi.BSDFContext(), si, wo))
+        assert bare.min() > 0.0  # the room is lit at these wavelengths
+        assert (value >= 0.0).all()
+        assert (value <= bare + 1e-7).all()
