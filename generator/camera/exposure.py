@@ -31,8 +31,23 @@ The exposure-step event multiplies the exposure by its factor from its frame on 
 time (the frames right after it are over- or under-exposed, and may saturate), under the other
 modes it persists, as before.
 
-The meter reads the rendered (noise-free) radiance, not the clipped raw frame: a real AE that
-sees a clipped frame must iterate, which the lag hides.
+The meter reads the rendered radiance before the sensor model (no shot or read noise), not the
+clipped raw frame: a real AE that sees a clipped frame must iterate, which the lag hides.
+
+Monte Carlo noise: a rendered film is the noise-free signal only up to the renderer's MC noise
+(draft: ~30 % per position value in the 4-spp sky pass), and a high percentile of a noisy film
+is the percentile of signal + noise: measured at 128x68, draft sky frames metered 1.03-1.58x
+too bright against the `high` preset's film of the same frame (a third short in exposure),
+tile 1.29x, building 1.14x. So the meter reads a smoothed film (:func:`metering_film`): each
+position channel binned 2x2 (mean; MC noise std / 2) and then 3x3 median-filtered (rejects the
+isolated outliers, "fireflies", that a mean spreads; keeps step edges and smooth gradients
+exactly). Its footprint (6x6 px) is small against a frame, and the rule stays MDIS's / MER's:
+a percentile of the frame put at a target level. The same draft frames then meter within
+0.92-1.05x of `high` (sky seeds 1, 2, 3, 5, 7; building and tile seed 2; docs/realism.md), and
+`high` films themselves meter within 0.95-1.0x of their unfiltered percentile (the smallest
+bright features, a 1-3 px highlight, no longer count; they may clip, as a glint may). A flat
+film is the worst case (its whole top tail is noise): 10 % noise meters ~5 % bright.
+Known answers: tests/generator/test_exposure.py (analytic films with added MC-like noise).
 """
 
 from __future__ import annotations
@@ -51,9 +66,28 @@ MIN_EXPOSURE_S = 2e-5
 SATURATED_FLAG_FRACTION = 0.005  # a frame with more saturated raw values is flagged
 
 
+METER_BIN = 2  # px: the film is averaged over METER_BIN x METER_BIN blocks...
+METER_MEDIAN = 3  # ...then median-filtered over METER_MEDIAN x METER_MEDIAN blocks
+
+
+def metering_film(film: np.ndarray) -> np.ndarray:
+    """What the meter reads: `film` (H, W) or (H, W, C), each channel binned METER_BIN x
+    METER_BIN (mean; a trailing odd row or column is left out) and median-filtered METER_MEDIAN
+    x METER_MEDIAN (edges: nearest); a film too small to bin is only median-filtered."""
+    from scipy import ndimage
+
+    f = film if film.ndim == 3 else film[..., None]
+    b = METER_BIN
+    h, w = (f.shape[0] // b) * b, (f.shape[1] // b) * b
+    if h and w:
+        f = f[:h, :w].reshape(h // b, b, w // b, b, f.shape[2]).mean(axis=(1, 3))
+    return ndimage.median_filter(f, size=(METER_MEDIAN, METER_MEDIAN, 1), mode="nearest")
+
+
 def metered_level(electrons: np.ndarray, conversion_gain: float, percentile: float) -> float:
-    """The `percentile` of the noise-free position DN (K x mean electrons), DN."""
-    return float(np.percentile(electrons, percentile)) * conversion_gain
+    """The `percentile` of the position DN (K x mean electrons) of the metering film (the
+    rendered film smoothed against its MC noise: :func:`metering_film`), DN."""
+    return float(np.percentile(metering_film(electrons), percentile)) * conversion_gain
 
 
 def ideal_exposure(
@@ -127,8 +161,9 @@ class AutoExposure:
         sat = self.saturated_fraction
         return {
             "mode": self.mode,
-            "rule": f"P{self.percentile:g} of noise-free raw mosaic DN at "
-            f"{self.target:g} x saturation (generator/camera/exposure.py)",
+            "rule": f"P{self.percentile:g} of raw mosaic DN before sensor noise, each position "
+            f"binned {METER_BIN}x{METER_BIN} and {METER_MEDIAN}x{METER_MEDIAN} median-filtered "
+            f"against MC noise, at {self.target:g} x saturation (generator/camera/exposure.py)",
             "percentile": self.percentile,
             "target_fraction_of_saturation": self.target,
             "settling_s": self.settling_s if self.mode == "frame" else None,

@@ -13,6 +13,8 @@ from hsuav.generator.camera.exposure import (
     PERCENTILE,
     TARGET_FRACTION,
     AutoExposure,
+    metered_level,
+    metering_film,
     saturated_fraction,
 )
 from hsuav.generator.camera.spectral_camera import CameraConfig, SpectralCamera
@@ -39,8 +41,8 @@ def _ae(cam: SpectralCamera, mode="frame", fps=25.0) -> AutoExposure:
 def test_metering_a_uniform_emitter_puts_the_percentile_at_the_target():
     # the camera sees only a uniform environment of known radiance: every pixel's position
     # signal is the analytic integral, so the metered percentile is the brightest position's
-    # (at the default preset's 64 spp; draft's 4-spp sky pass has ~29 % MC noise per position,
-    # which lifts the 99.5th percentile ~1.5x: the AE meters rendered films, noise included)
+    # (at the default preset's 64 spp; the meter's smoothing takes out most of the MC noise
+    # left, test_metering_a_noisy_film_gives_the_noise_free_answer)
     mi = mitsuba_setup.load()
     cam = SpectralCamera(CameraConfig(width=24, height=16))
     radiance = np.full(GRID_NM.shape, 0.4)  # ~1.6x a sunlit white panel: AE must shorten
@@ -61,6 +63,58 @@ def test_metering_a_uniform_emitter_puts_the_percentile_at_the_target():
     assert ae.exposure() == cam.config.exposure_s
 
 
+def _sky_like_film() -> np.ndarray:
+    """A noise-free analytic film: a vertical gradient (0.5-1.0) with a per-position spectral
+    slope (0.6-1.0) and a 20x24 px block 1.4x brighter (a sunlit cloud), 68x128x25."""
+    rows = np.linspace(0.5, 1.0, 68, dtype=np.float32)[:, None, None]
+    film = np.broadcast_to(rows * np.linspace(0.6, 1.0, 25, dtype=np.float32), (68, 128, 25))
+    film = film.copy()
+    film[10:30, 20:44] *= np.float32(1.4)
+    return film
+
+
+def _with_mc_noise(film: np.ndarray, cv: float, seed: int) -> np.ndarray:
+    """`film` with Monte Carlo-like noise: Gaussian of std cv x value, and 0.1 % fireflies
+    (values 10x too bright, the rare high-throughput paths of a low-spp render)."""
+    rng = np.random.default_rng(seed)
+    noisy = film * (1.0 + cv * rng.standard_normal(film.shape)).astype(np.float32)
+    noisy[rng.random(film.shape) < 0.001] *= np.float32(10.0)
+    return noisy
+
+
+def test_metering_a_noise_free_film_keeps_its_percentile():
+    # binning and the median keep gradients and step edges: a noise-free film meters as its
+    # own percentile (within 0.5 %: the block's edge pixels are what the 6x6 footprint moves)
+    film = _sky_like_film()
+    assert metered_level(film, 2.0, PERCENTILE) == pytest.approx(
+        2.0 * np.percentile(film, PERCENTILE), rel=0.005
+    )
+    assert metering_film(film[:5, :7, 0]).shape == (2, 3, 1)  # odd edge rows/columns left out
+
+
+@pytest.mark.parametrize(
+    ("cv", "tolerance", "raw_at_least"), [(0.1, 0.015, 1.08), (0.3, 0.06, 1.35)]
+)
+def test_metering_a_noisy_film_gives_the_noise_free_answer(cv, tolerance, raw_at_least):
+    # cv 0.3 is draft's MC noise per position value in the 4-spp sky pass; the percentile of
+    # the noisy film itself is 1.08x (cv 0.1) and 1.43x (cv 0.3) too bright, the exposure that
+    # much too short: the meter's answer is the noise-free one within `tolerance`
+    clean = np.percentile(_sky_like_film(), PERCENTILE)
+    for seed in range(3):
+        noisy = _with_mc_noise(_sky_like_film(), cv, seed)
+        assert np.percentile(noisy, PERCENTILE) > raw_at_least * clean  # the failure it fixes
+        assert metered_level(noisy, 1.0, PERCENTILE) == pytest.approx(clean, rel=tolerance)
+
+
+def test_metering_a_noisy_flat_film_worst_case():
+    # a flat film is the meter's worst case (its whole top tail is noise): at cv 0.1 the
+    # metered level is within 6 % of the flat value, the raw percentile 1.26x
+    flat = np.ones((68, 128, 25), np.float32)
+    noisy = _with_mc_noise(flat, 0.1, 0)
+    assert np.percentile(noisy, PERCENTILE) > 1.2
+    assert metered_level(noisy, 1.0, PERCENTILE) == pytest.approx(1.0, abs=0.06)
+
+
 def test_frame_mode_settles_with_its_first_order_lag():
     cam = SpectralCamera()
     ae = _ae(cam)
@@ -69,7 +123,7 @@ def test_frame_mode_settles_with_its_first_order_lag():
     per_s = scene * np.float32(2e7)  # electrons per second of exposure: bright
 
     def ideal(e):
-        level = np.percentile(e, PERCENTILE) * cam.config.noise.conversion_gain_dn_per_e
+        level = metered_level(e, cam.config.noise.conversion_gain_dn_per_e, PERCENTILE)
         return TARGET_FRACTION * ae.saturation_dn / level
 
     ae.start(per_s)
