@@ -61,8 +61,12 @@ def train(
         [], "--hyp", help="KEY=VALUE: override a hyp.scratch-low value (repeatable), e.g. obj=25"
     ),
     resume: bool = typer.Option(False, "--resume", help="continue from --out/last.pt"),
+    init: Path = typer.Option(
+        None, "--init", help="start from this checkpoint's weights (fine-tune; fresh schedule)"
+    ),
 ) -> None:
-    """Train YOLOv5 from scratch on the rendered data (checkpoint each epoch, resumable)."""
+    """Train YOLOv5 from scratch (or from --init weights) on the rendered data (checkpoint each
+    epoch, resumable)."""
     _need_torch()
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -81,6 +85,7 @@ def train(
         frame=frame,
         optimizer=optimizer,
         val_every=val_every,
+        init=str(init) if init else "",
     )
     if lr0 > 0:
         config.hyp["lr0"] = lr0

@@ -249,3 +249,35 @@ def test_cli_train_refuses_an_unknown_hyp_key(tmp_path):
     )
     assert res.exit_code == 1 and "--hyp 'objx=1'" in res.output
     assert not (tmp_path / "m").exists()
+
+
+def test_init_fine_tunes_from_a_checkpoint_and_refuses_foreign_files(
+    tiny_det_dataset, tiny_model, tmp_path
+):
+    """--init: the run starts from the checkpoint's EMA weights and keeps its anchors (a
+    learning rate of ~0 leaves them in place); a missing, foreign or mismatched file is one
+    DetectorError and nothing is written."""
+    import hashlib
+
+    out_ref, _ = tiny_model
+    src = out_ref / "last.pt"
+    ref = torch.load(src, weights_only=False)
+    cfg = _config(tiny_det_dataset, init=str(src))
+    cfg.hyp.update(lr0=1e-12, warmup_bias_lr=0.0, warmup_momentum=0.5)
+    card = train(cfg, tmp_path / "ft")
+    assert card["config"]["init_hash"] == hashlib.sha256(src.read_bytes()).hexdigest()
+    got = torch.load(tmp_path / "ft" / "last.pt", weights_only=False)
+    assert np.allclose(got["anchors"], ref["anchors"])
+    w_ref, w_got = ref["ema"]["detect.m.0.weight"], got["model"]["detect.m.0.weight"]
+    assert torch.allclose(w_ref, w_got, atol=1e-6)  # started there, did not move
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    for bad, msg in (
+        (tmp_path / "missing.pt", "no such checkpoint"),
+        (junk, "not a detector checkpoint"),
+    ):
+        with pytest.raises(DetectorError, match=msg):
+            train(_config(tiny_det_dataset, init=str(bad)), tmp_path / "x")
+    with pytest.raises(DetectorError, match="YOLOv5n with 3 input channels, this run trains"):
+        train(_config(tiny_det_dataset, init=str(src), size="s"), tmp_path / "x")
+    assert not (tmp_path / "x").exists()

@@ -83,6 +83,10 @@ class TrainConfig:
     val_every: int = 1  # validate every this many epochs (and the last); checkpoints every epoch
     hyp: dict = field(default_factory=lambda: dict(HYP_SCRATCH_LOW))
     dataset_hash: str = ""
+    # start from this checkpoint's EMA weights and anchors (YOLOv5's --weights: fine-tuning),
+    # with a fresh optimiser and schedule; "" trains from scratch. init_hash: its SHA-256.
+    init: str = ""
+    init_hash: str = ""
 
     @property
     def frame_size(self) -> int:
@@ -90,10 +94,43 @@ class TrainConfig:
         return int(self.frame or self.img)
 
     def identity(self) -> dict:
-        """The fields a resumed run must share (the dataset by its hash, not its path)."""
+        """The fields a resumed run must share (the dataset and the initial weights by their
+        hashes, not their paths)."""
         d = dataclasses.asdict(self)
         d.pop("dataset")
+        d.pop("init")
         return d
+
+
+def load_init(path: str, size: str, channels: int) -> dict:
+    """The checkpoint `path` (last.pt or best.pt of `hsuav detector train`) as fine-tuning
+    weights: {'weights': EMA state dict, 'anchors': (3, 3, 2) px, 'hash': SHA-256}. A file that
+    is not such a checkpoint, or one of another model size or input channel count, is refused."""
+    import hashlib
+
+    import torch
+
+    f = Path(path)
+    if not f.is_file():
+        raise DetectorError(f"--init {path}: no such checkpoint file")
+    try:
+        ckpt = torch.load(f, map_location="cpu", weights_only=False)
+        weights, anchors, cfg = ckpt["ema"], ckpt["anchors"], ckpt["config"]
+    except Exception as exc:  # any unreadable or foreign file: one line, nothing written
+        raise DetectorError(f"--init {path}: not a detector checkpoint ({exc})") from exc
+    from hsuav.trackers.detector.views import view_channels
+
+    theirs = (cfg.get("size"), view_channels(cfg.get("view", "fused")))
+    if theirs != (size, channels):
+        raise DetectorError(
+            f"--init {path}: a YOLOv5{theirs[0]} with {theirs[1]} input channels, "
+            f"this run trains a YOLOv5{size} with {channels}"
+        )
+    return {
+        "weights": weights,
+        "anchors": np.asarray(anchors),
+        "hash": hashlib.sha256(f.read_bytes()).hexdigest(),
+    }
 
 
 def _atomic_torch_save(obj, path: Path) -> None:
@@ -242,6 +279,12 @@ def train(
             f"{config.dataset}: the 'train' split has no frame with a visible target "
             f"({len(train_refs)} frames, all negatives): nothing to learn"
         )
+    init = None
+    if config.init:
+        from hsuav.trackers.detector.views import view_channels as _channels
+
+        init = load_init(config.init, config.size, _channels(config.view))
+        config.init_hash = init["hash"]
     last = out / "last.pt"
     ckpt = None
     if resume:
@@ -274,12 +317,16 @@ def train(
     val_data.preload()
     if ckpt is not None:
         anchors, anchor_report = np.asarray(ckpt["anchors"]), ckpt["anchor_report"]
+    elif init is not None:  # the weights' heads are fitted to their anchors: keep them
+        anchors, anchor_report = init["anchors"], {"from": "--init checkpoint", "init": config.init}
     else:
         anchors, anchor_report = auto_anchors(
             training_boxes_wh(train_data), np.asarray(DEFAULT_ANCHORS), hyp["anchor_t"], config.seed
         )
     model = YOLOv5(config.size, view_channels(config.view), 1, anchors.tolist())
-    if ckpt is None:
+    if init is not None:
+        model.load_state_dict(init["weights"])
+    elif ckpt is None:
         model.detect.initialise_biases(config.img)
     nl = model.detect.nl
     hyp["box"] *= 3 / nl
