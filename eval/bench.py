@@ -7,11 +7,13 @@ task that raises is recorded under ``<run>/<tracker>/failed/<seq>.txt`` and the 
 
 Data errors are not tracker failures: each task first checks its sequence (meta.json, zarr
 store, groundtruth.csv, the index's frame count, every chunk present, the checksum record;
-:meth:`Dataset.checked_sequence`) and reads every frame against its recorded checksum. A
-sequence that fails either stops the bench with one DatasetError naming the sequence, array and
-frame; nothing is recorded for it (no result, no failure), and the results other tasks finished
-are complete and kept, so a rerun after repairing the data resumes. The checks run in the tasks,
-in parallel, not as a serial pass over the whole dataset before the first task.
+:meth:`Dataset.checked_sequence`) and reads every frame against its recorded checksum (a
+worker hashes each chunk file once, so the trackers after the first do not pay for it again;
+hsuav.dataset.SequenceReader). A sequence that fails either stops the bench with one
+DatasetError naming the sequence, array and frame; nothing is recorded for it (no result, no
+failure), and the results other tasks finished are complete and kept, so a rerun after repairing
+the data resumes. The checks run in the tasks, in parallel, not as a serial pass over the whole
+dataset before the first task.
 
 Resuming: pairs with a finished result are skipped; failed pairs are retried. A run folder is
 tied to one dataset (name, config hash and sequence list, hashed into ``dataset.hash`` in the

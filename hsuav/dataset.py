@@ -35,6 +35,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -313,14 +314,43 @@ def write_index(
 # Reading
 # --------------------------------------------------------------------------------------------
 
+# Chunk files this process has hashed and found to match their recorded checksum, as
+# _chunk_version keys in insertion order; bounded (oldest forgotten first), about 100 bytes each.
+_VERIFIED_CHUNKS: dict[int, None] = {}
+VERIFIED_CHUNKS_KEPT = 1 << 16
+
+
+def _chunk_version(st: os.stat_result, checksum: str) -> int:
+    """Key of one version of a chunk file checked against `checksum`: device, inode, size,
+    modification and status-change times (ns). Any write, replacement or rename of the file
+    gives another key."""
+    return hash((st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns, checksum))
+
+
+def _remember_verified(version: int) -> None:
+    if len(_VERIFIED_CHUNKS) >= VERIFIED_CHUNKS_KEPT:
+        del _VERIFIED_CHUNKS[next(iter(_VERIFIED_CHUNKS))]
+    _VERIFIED_CHUNKS[version] = None
+
+
+def forget_verified_chunks() -> None:
+    """Hash every chunk again on its next verified read (benchmarks, tests)."""
+    _VERIFIED_CHUNKS.clear()
+
 
 class SequenceReader:
     """Validated, streaming read access to one sequence. Memory is one frame, whatever T is.
 
     With `verify`, every frame read is compared with its checksum recorded in meta.json (when
     the sequence has them): a chunk that is present and decodes but is not what was written (a
-    swapped or altered frame) is a DatasetError on read, not silently other data. CRC-32 costs
-    about 4 % of reading a full-size frame."""
+    swapped or altered frame) is a DatasetError on read, not silently other data. A process
+    hashes a chunk file once: it remembers the chunk files whose bytes matched (by
+    :func:`_chunk_version`: file identity, size, modification and status-change times, and the
+    recorded checksum) and skips the CRC-32 on a later read of the same, unchanged file, e.g.
+    the next tracker's bench task on this sequence. Writing, replacing or renaming a chunk
+    changes its status-change time (set by the kernel, not by utime), so a damaged chunk is
+    hashed again. CRC-32 costs about 15 % of reading a full-size frame
+    (benchmarks/bench_read.py)."""
 
     def __init__(self, path: Path, verify: bool = False) -> None:
         import zarr
@@ -460,10 +490,15 @@ class SequenceReader:
         if not 0 <= t < self.n_frames:
             raise IndexError(f"{self.path}: frame {t} outside 0..{self.n_frames - 1}")
         # zarr returns the fill value for a missing chunk: a deleted frame must not read as zeros
-        if not self._chunk_file(name, t).is_file():
+        chunk = self._chunk_file(name, t)
+        try:
+            st = chunk.stat()
+        except OSError:
+            st = None
+        if st is None or not stat.S_ISREG(st.st_mode):
             raise DatasetError(
                 f"{self.path}/data.zarr/{name}: frame {t} is missing (no chunk file "
-                f"{self._chunk_file(name, t).relative_to(self.path)})"
+                f"{chunk.relative_to(self.path)})"
             )
         try:
             data = np.asarray(self.arrays[name][t])
@@ -472,7 +507,10 @@ class SequenceReader:
                 f"{self.path}/data.zarr/{name}: frame {t} unreadable ({exc})"
             ) from exc
         if self._verify_sums is not None:
-            self._check_sum(name, t, data, self._verify_sums)
+            version = _chunk_version(st, self._verify_sums[name][t])
+            if version not in _VERIFIED_CHUNKS:
+                self._check_sum(name, t, data, self._verify_sums)
+                _remember_verified(version)
         if name in FLOAT_ARRAYS and not np.isfinite(data).all():
             raise DatasetError(f"{self.path}/data.zarr/{name}: frame {t} contains NaN/inf")
         return data

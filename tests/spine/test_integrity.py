@@ -60,6 +60,31 @@ def test_deep_check_finds_damaged_chunks(synthetic_dataset, damage):
     assert not validate_dataset(synthetic_dataset, deep=True).valid
 
 
+def test_verified_reads_hash_a_chunk_once_until_its_file_changes(synthetic_dataset, monkeypatch):
+    """What a bench of several trackers does: each task reads the sequence verified; a process
+    hashes each chunk file once, and again only after the file was written or replaced."""
+    import hsuav.dataset as D
+
+    hashed = []
+    monkeypatch.setattr(D, "frame_checksum", lambda data: hashed.append(1) or frame_checksum(data))
+    D.forget_verified_chunks()
+    seq_dir = synthetic_dataset / "sequences" / "seq_0002"
+    for _ in range(3):  # three tasks on the sequence
+        seq = SequenceReader(seq_dir, verify=True)
+        for t in range(seq.n_frames):
+            seq.frame(t)
+    assert len(hashed) == 2 * seq.n_frames  # cube and pan, hashed by the first task only
+    pan = seq_dir / "data.zarr" / "pan" / "c"
+    original = (pan / "1" / "0" / "0").read_bytes()
+    damage_file(pan / "1" / "0" / "0", "swap", other=pan / "2" / "0" / "0")
+    with pytest.raises(DatasetError, match=r"seq_0002/data.zarr/pan: frame 1 does not match"):
+        SequenceReader(seq_dir, verify=True).frame(1)
+    (pan / "1" / "0" / "0").write_bytes(original)  # repaired: hashed again, and passes
+    hashed.clear()
+    SequenceReader(seq_dir, verify=True).frame(1)
+    assert len(hashed) == 2 - 1  # the cube chunk is still known
+
+
 def test_deep_check_needs_recorded_checksums(synthetic_dataset):
     meta_path = synthetic_dataset / "sequences" / "seq_0001" / "meta.json"
     meta = json.loads(meta_path.read_text())
