@@ -212,7 +212,7 @@ def pieces(n: int) -> list[tuple[str, np.ndarray, float]]:
     import cv2
 
     from hsuav.trax.client import _work_root
-    from hsuav.trax.frames import Stretch, write_png
+    from hsuav.trax.frames import NpyMaps, Stretch, init_properties, load_frame, write_png
 
     d = Path(tempfile.mkdtemp(dir=_work_root()))
     first = next(frames(1))
@@ -226,6 +226,10 @@ def pieces(n: int) -> list[tuple[str, np.ndarray, float]]:
     shm = shared_memory.SharedMemory(create=True, size=first.cube.nbytes)
     np.ndarray(first.cube.shape, np.float32, buffer=shm.buf)[...] = first.cube
     mapped = np.load(cube_p, mmap_mode="r")
+    props = {"hsuav.cube": str(cube_p), "hsuav.pan": str(pan_p)}
+    wl = init_properties(first)["hsuav.wavelengths"]
+    info = {"wavelengths_nm": [float(v) for v in wl.split(",")]}
+    maps = NpyMaps()
 
     def attach_shm():
         other = shared_memory.SharedMemory(name=shm.name)
@@ -251,6 +255,9 @@ def pieces(n: int) -> list[tuple[str, np.ndarray, float]]:
         ("tracker: cube SharedMemory attach, band 0", lambda f: attach_shm()),
         ("tracker: cube np.load, whole read", lambda f: np.load(cube_p)),
         ("tracker: pan np.load per frame, row 0", lambda f: np.load(pan_p, mmap_mode="r")[0].sum()),
+        # hsuav trax-server's own read of cube + pan (hsuav.trax.frames.load_frame)
+        ("server: cube+pan np.load per frame", lambda f: load_frame(None, props, info, 0)),
+        ("server: cube+pan mapped once, copied", lambda f: load_frame(None, props, info, 0, maps)),
     ]
     rows = []
     try:

@@ -202,27 +202,64 @@ def init_properties(frame: Frame) -> dict[str, str]:
     }
 
 
-def _load_npy(path: Path, ndim: int) -> np.ndarray:
+def _load_npy(path: Path, ndim: int, mmap_mode: str | None = None) -> np.ndarray:
+    """The ``.npy`` file at `path`, a `ndim`-D numeric array: read whole, or mapped (`mmap_mode`
+    "r": as stored, no copy)."""
     if not path.is_file():
         raise FrameFilesError(f"{path}: missing")
     try:
-        arr = np.load(path, allow_pickle=False)
+        arr = np.load(path, mmap_mode=mmap_mode, allow_pickle=False)
     except (OSError, ValueError) as exc:
         raise FrameFilesError(f"{path}: not a readable .npy file ({exc})") from exc
     if arr.ndim != ndim or not np.issubdtype(arr.dtype, np.number):
         raise FrameFilesError(f"{path}: expected a {ndim}-D numeric array, got {arr.shape}")
-    return arr.astype(np.float32, copy=False)
+    return arr if mmap_mode else arr.astype(np.float32, copy=False)
 
 
-def load_frame(colour_path: str | None, props: dict[str, str], info: dict, index: int) -> Frame:
+class NpyMaps:
+    """A server's maps of the cube and pan files the client rewrites in place (FrameFiles): each
+    path is mapped once per sequence, as docs/interop.md tells trackers to do, and every frame
+    is copied out of the map into a fresh float32 array that the tracker owns (it may keep or
+    modify it; the next frame overwrites the map). A file replaced or resized (its inode or size
+    changed) is mapped again, so a map never reaches past the end of its file.
+
+    A copy out of a kept map costs 1.3-1.7 ms per 409x217x25 cube in /dev/shm, ``np.load`` of
+    the whole file every frame 2.2-2.8 ms (benchmarks/bench_trax.py, "server reads")."""
+
+    def __init__(self) -> None:
+        self._maps: dict[Path, tuple[tuple[int, int, int], np.ndarray]] = {}
+
+    def read(self, path: Path, ndim: int) -> np.ndarray:
+        try:
+            st = path.stat()
+        except OSError:
+            raise FrameFilesError(f"{path}: missing") from None
+        key = (st.st_dev, st.st_ino, st.st_size)
+        got = self._maps.get(path)
+        if got is None or got[0] != key:
+            got = self._maps[path] = (key, _load_npy(path, ndim, mmap_mode="r"))
+        return np.array(got[1], dtype=np.float32)
+
+
+def load_frame(
+    colour_path: str | None,
+    props: dict[str, str],
+    info: dict,
+    index: int,
+    maps: NpyMaps | None = None,
+) -> Frame:
     """The Frame a server hands to an hsuav tracker.
 
-    The cube comes from the ``hsuav.cube`` property when the client sent one (hsuav's client),
-    else from the file beside the colour image (``<seq>/cube/<name>.npy`` of
-    ``<seq>/color/<name>.png``, an hsuav VOT export). `info` holds the sequence's wavelengths
-    and pan scale (from the initialisation properties, or ``<seq>/hsuav.json``).
+    The cube comes from the ``hsuav.cube`` property when the client sent one (hsuav's client;
+    read through `maps` when given: one map per sequence), else from the file beside the colour
+    image (``<seq>/cube/<name>.npy`` of ``<seq>/color/<name>.png``, an hsuav VOT export: a file
+    per frame, read whole). `info` holds the sequence's wavelengths and pan scale (from the
+    initialisation properties, or ``<seq>/hsuav.json``).
     """
     cube_p, pan_p = props.get("hsuav.cube"), props.get("hsuav.pan")
+    read = _load_npy
+    if cube_p is not None and maps is not None:
+        read = maps.read
     if cube_p is None:
         if colour_path is None:
             raise FrameFilesError("the client sent neither a colour image nor an hsuav.cube path")
@@ -235,11 +272,11 @@ def load_frame(colour_path: str | None, props: dict[str, str], info: dict, index
             )
         sibling_pan = c.parent.parent / "pan" / f"{c.stem}.npy"
         pan_p = str(sibling_pan) if sibling_pan.is_file() else None
-    cube = _load_npy(Path(cube_p), 3)
+    cube = read(Path(cube_p), 3)
     wl = np.asarray(info.get("wavelengths_nm") or np.arange(cube.shape[2]), dtype=np.float64)
     if len(wl) != cube.shape[2]:
         raise FrameFilesError(f"{cube_p}: {cube.shape[2]} bands, the sequence has {len(wl)}")
-    pan = _load_npy(Path(pan_p), 2) if pan_p else None
+    pan = read(Path(pan_p), 2) if pan_p else None
     return Frame(
         cube=cube, wavelengths_nm=wl, pan=pan, pan_scale=int(info.get("pan_scale", 1)), index=index
     )

@@ -3,7 +3,9 @@
 The server announces rectangles, file-path images and the ``color`` channel; its metadata says
 ``hsuav.cube = npy``, so an hsuav client sends the cube path with every frame (hsuav.trax.frames).
 A client that sends only the colour image (the VOT toolkit) is served when the cube file lies
-beside it, as in ``hsuav export vot``. Each initialisation creates a fresh tracker (the VOT
+beside it, as in ``hsuav export vot``. The cube and pan files an hsuav client rewrites in place
+are mapped once per sequence and copied out per frame (hsuav.trax.frames.NpyMaps). Each
+initialisation creates a fresh tracker (the VOT
 toolkit reuses one process for several sequences). Answers are the tracker's box with a
 ``confidence`` property. An error ends the session with ``quit`` and the reason, which the
 client reports; the server's own messages go to stderr, since stdout carries the protocol.
@@ -49,7 +51,7 @@ def serve(tracker: str, overrides: dict | None = None, log: TextIO | None = None
     from trax.server import Server
 
     from hsuav.trackers.base import create, make_params
-    from hsuav.trax.frames import load_frame, sequence_info
+    from hsuav.trax.frames import NpyMaps, load_frame, sequence_info
 
     log = log or sys.stderr
     make_params(tracker, overrides)  # bad name or parameter: refused before the hello
@@ -62,7 +64,7 @@ def serve(tracker: str, overrides: dict | None = None, log: TextIO | None = None
         tracker_family="hsuav",
         metadata={"hsuav.cube": "npy"},
     )
-    trk, info, t = None, {}, 0
+    trk, info, t, maps = None, {}, 0, NpyMaps()
     try:
         while True:
             req = server.wait()
@@ -74,7 +76,8 @@ def serve(tracker: str, overrides: dict | None = None, log: TextIO | None = None
             if req.type == TraxStatus.INITIALIZE:
                 info = sequence_info(path, props)
                 t = int(props.get("hsuav.frame", 0))
-                frame = load_frame(path, props, info, t)
+                maps = NpyMaps()  # a new sequence: its files are mapped afresh
+                frame = load_frame(path, props, info, t, maps)
                 if not req.objects:
                     raise TraxServerError("initialisation without a region")
                 box = _box_of(req.objects[0][0])
@@ -85,7 +88,7 @@ def serve(tracker: str, overrides: dict | None = None, log: TextIO | None = None
                 if trk is None:
                     raise TraxServerError("frame before initialisation")
                 t = int(props.get("hsuav.frame", t + 1))
-                pred = trk.update(load_frame(path, props, info, t))
+                pred = trk.update(load_frame(path, props, info, t, maps))
                 server.status(_answer(pred.box, pred.confidence))
     except Exception as exc:  # reported to the client as the quit reason, and on stderr
         reason = f"{type(exc).__name__}: {exc}"

@@ -4,9 +4,10 @@ cube file a tracker may map once per sequence."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from hsuav.frame import Frame
-from hsuav.trax.frames import FrameFiles, Stretch
+from hsuav.trax.frames import FrameFiles, FrameFilesError, NpyMaps, Stretch, load_frame
 
 
 def test_colour_stretch_rounds_half_to_even_and_saturates():
@@ -41,3 +42,35 @@ def test_cube_file_is_rewritten_in_place_so_one_map_sees_every_frame(tmp_path):
         "cube.npy",
         "pan.npy",
     ]
+
+
+def test_server_maps_the_cube_once_and_hands_the_tracker_its_own_copy(tmp_path):
+    """hsuav trax-server's side (NpyMaps): one map per file for the sequence, every frame
+    exact, each a fresh writable array the next frame does not change; a file replaced by
+    another of another shape is mapped again."""
+    rng = np.random.default_rng(2)
+    wl = np.linspace(688, 953, 25)
+
+    def frame(t, shape=(6, 7, 25)):
+        cube = rng.uniform(0, 4000, shape).astype(np.float32)
+        return Frame(cube=cube, wavelengths_nm=wl, pan=cube.mean(axis=2), index=t)
+
+    files, maps = FrameFiles(tmp_path / "a", [], cube=True), NpyMaps()
+    (tmp_path / "a").mkdir()
+    info = {"wavelengths_nm": list(wl)}
+    sent, got = [frame(t) for t in range(3)], []
+    for f in sent:
+        _, props = files.write(f)
+        got.append(load_frame(None, props, info, f.index, maps))
+    assert len(maps._maps) == 2  # cube and pan, mapped once each
+    for f, g in zip(sent, got, strict=True):  # earlier frames kept their values
+        np.testing.assert_array_equal(g.cube, f.cube)
+        np.testing.assert_array_equal(g.pan, f.pan)
+        assert g.cube.flags.writeable and g.cube.dtype == np.float32
+    bigger = frame(3, (8, 9, 25))
+    files.write(bigger)  # another shape: the client writes a new file under the same path
+    g = load_frame(None, props, info, 3, maps)
+    np.testing.assert_array_equal(g.cube, bigger.cube)
+    (tmp_path / "a" / "cube.npy").unlink()
+    with pytest.raises(FrameFilesError, match="cube.npy: missing"):
+        load_frame(None, props, info, 4, maps)
