@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from hsuav.generator import facade
 from hsuav.generator import material_library as lib
 from hsuav.generator.plan_shapes import (
     Material,
@@ -109,19 +110,36 @@ def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundSc
     gaps = [float(rng.uniform(2.0, 8.0)) for _ in range(n)]
     x = -0.5 * (sum(widths) + sum(gaps))
     shapes: dict[str, Shape] = {}
-    roofs, volumes, windows = [], [], []
+    roofs, volumes, frames, sills = [], [], {}, []
+    panes: dict[str, list] = {}
     top = 0.0
     win_frac = _u(rng, spec.window_fraction)
+    # facade clutter draws from its own stream (seeded by the layout): the houses, roofs and
+    # view stay those of the same seed before the clutter (generator/facade.py)
+    detail = np.random.default_rng([n, int(d0 * 1e6)])
     for i, (w, g) in enumerate(zip(widths, gaps)):
         dep, h = _u(rng, spec.house_depth_m), _u(rng, spec.eaves_height_m)
         y = d0 + float(rng.uniform(-8.0, 8.0))
         cx = x + w / 2
         mat = str(rng.choice(spec.facade_materials))
-        weather = lib.value_noise((64, 64), rng, cells=3) * 0.35
+        lib.value_noise((64, 64), rng, cells=3)  # the former weathering map's draws (layout)
+        floors = max(int(h // 3.0), 1)
+        cols = max(int(w // 3.0), 1)
+        ww = wh = 3.0 * math.sqrt(win_frac) * 0.9
+        openings = [
+            facade.Window(
+                cx - w / 2 + (c + 0.5) * w / cols, (fl + 0.55) * h / floors - wh / 2, ww, wh
+            )
+            for fl in range(floors)
+            for c in range(cols)
+        ]
         name = f"facade_{i:02d}"
-        shapes[name] = facing_rect(
-            name, cx, y - 0.02, h / 2, w, h, Material.mix(mat, "concrete", weather)
-        )
+        if mat == "red_brick":
+            bricks, (bw, bh) = facade.brick_map(detail)
+            front = Material.mix(mat, "concrete", bricks, repeat=(w / bw, h / bh))
+        else:
+            front = Material.mix(mat, facade.GRIME, facade.soiling_map(x, w, h, openings, detail))
+        shapes[name] = facing_rect(name, cx, y - 0.02, h / 2, w, h, front)
         body = trimesh.creation.box(extents=(w, dep, h))
         body.apply_translation([cx, y + dep / 2, h / 2])
         volumes.append(body)
@@ -140,27 +158,31 @@ def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundSc
         faces = np.array([[0, 1, 5], [0, 5, 4], [3, 4, 5], [3, 5, 2], [0, 4, 3], [1, 2, 5]])
         roofs.append(trimesh.Trimesh(verts, faces, process=False))
         top = max(top, h + rh)
-        # a regular grid of windows covering `win_frac` of the facade
-        floors = max(int(h // 3.0), 1)
-        cols = max(int(w // 3.0), 1)
-        ww, wh = 3.0 * math.sqrt(win_frac) * 0.9, 3.0 * math.sqrt(win_frac) * 0.9
-        for fl in range(floors):
-            for c in range(cols):
-                wx = cx - w / 2 + (c + 0.5) * w / cols
-                wz = (fl + 0.55) * h / floors
-                pane = trimesh.creation.box(extents=(ww, 0.05, wh))
-                pane.apply_translation([wx, y - 0.06, wz])
-                windows.append(pane)
+        # a regular grid of windows covering `win_frac` of the facade, each framed, with a
+        # sill, and a dark room or a blind behind the glass (generator/facade.py)
+        frame_mat = str(detail.choice(facade.FRAME_MATERIALS))
+        for win in openings:
+            parts, sill, glass = facade.window_parts(win, y, detail)
+            frames.setdefault(frame_mat, []).extend(parts)
+            sills.extend(sill)
+            for base, pane in glass:
+                panes.setdefault(base, []).append(pane)
         x += w + g
     shapes["house_volumes"] = mesh_shape("house_volumes", volumes, Material("concrete"))
     roof_mat = str(rng.choice(spec.roof_materials))
     shapes["roofs"] = mesh_shape("roofs", roofs, Material(roof_mat))
-    shapes["windows"] = mesh_shape("windows", windows, Material("reflective_glazing", 0.15))
+    for base, boxes in sorted(panes.items()):
+        key = "windows" if base == "interior_dark" else f"windows_{base}"
+        shapes[key] = mesh_shape(key, boxes, Material("reflective_glazing", 0.15, base=base))
+    for fm, boxes in sorted(frames.items()):
+        shapes[f"window_frames_{fm}"] = mesh_shape(f"window_frames_{fm}", boxes, Material(fm))
+    shapes["sills"] = mesh_shape("sills", sills, Material("concrete"))
     lo, hi = spec.uav_range_m
     groups = {
         "facade": [k for k in shapes if k.startswith("facade_")],
         "roof": ["roofs"],
-        "window": ["windows"],
+        "window": [k for k in shapes if k.startswith("windows")],
+        "window_frame": [k for k in shapes if k.startswith("window_frames_")] + ["sills"],
     }
     pitch0 = _pitch_to_fill(top * 0.8, d0, cam_h, vfov)
     return _finish(shapes, rng, spec, cam_h, pitch0, (lo, min(hi, d0 - 25.0)), groups)

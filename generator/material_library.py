@@ -7,7 +7,8 @@ Reflectances become `diffuse` BSDFs with explicit `regular` spectra. Special mat
 * ``glass``: smooth `dielectric`, soda-lime crown glass, n = 1.51 (constant over 600-1000 nm to
   +-0.005; Rubin, Sol. Energy Mater. 12, 1985);
 * ``reflective_glazing``: coated curtain-wall glazing over the dark room behind: Mitsuba's
-  `plastic` (a smooth Fresnel interface over a diffuse base, here ``interior_dark``) with the
+  `plastic` (a smooth Fresnel interface over a diffuse base, ``interior_dark`` or the
+  blind or curtain of a building window) with the
   interface index n chosen so that the normal-incidence reflectance is the coating reflectance
   R0 = ((n - 1) / (n + 1))^2 (Fresnel equations at normal incidence, Hecht, Optics, 5th ed.,
   eq. 4.67): the specular reflectance rises from R0 to 1 at grazing angles as a real coated
@@ -107,8 +108,9 @@ def check(name: str) -> str:
     return name
 
 
-def bsdf(name: str, coating_reflectance: float = 0.3) -> dict:
-    """Mitsuba BSDF dict for a library material."""
+def bsdf(name: str, coating_reflectance: float = 0.3, base: str = "interior_dark") -> dict:
+    """Mitsuba BSDF dict for a library material; `base`: the diffuse base (a library
+    reflectance) of ``reflective_glazing``, what is seen behind the glass."""
     check(name)
     if name == "glass":
         return {"type": "dielectric", "int_ior": 1.51, "ext_ior": 1.000277}
@@ -117,7 +119,7 @@ def bsdf(name: str, coating_reflectance: float = 0.3) -> dict:
             "type": "plastic",
             "int_ior": coating_ior(coating_reflectance),
             "ext_ior": 1.0,
-            "diffuse_reflectance": mitsuba_spectrum(reflectance("interior_dark")),
+            "diffuse_reflectance": mitsuba_spectrum(reflectance(check(base))),
             # the internal-reflection series d / (1 - d F_dr,int) (Mitsuba's `nonlinear`), not
             # its linear form d / (1 - F_dr,int): the latter divides by a negative number once
             # the diffuse Fresnel fit passes 1 (n >~ 4, coating R0 >~ 0.36) and gave negative

@@ -37,7 +37,10 @@ from hsuav.identity import IdentityError
 # 2, motion-blurred frames of stratified-sampler presets (default, high) render each sub-frame at
 # RenderQuality.subframe_spp (never below the sampler's strata floor) instead of spp / subframes.
 # Draft frames (independent sampler), and so tests/data/tiny.yaml's fingerprint, are unchanged.
-OUTPUT_VERSION = 2
+# 3, the auto-exposure meters a film binned 2x2 and 3x3 median-filtered against MC noise; coated
+# glazing without negative radiance (plastic's nonlinear series); building facade clutter
+# (soiling, brickwork, window frames, sills, blinds; generator/facade.py).
+OUTPUT_VERSION = 3
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 
 

@@ -18,7 +18,7 @@ def bsdf(material: Material) -> dict:
     """The Mitsuba BSDF dict of a planned material."""
     if material.mix_with is not None:
         return lib.mixed(material.name, material.mix_with, material.weight, material.repeat)
-    return lib.bsdf(material.name, material.coating)
+    return lib.bsdf(material.name, material.coating, material.base)
 
 
 def transform(mi, rect: RectShape):

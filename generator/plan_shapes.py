@@ -21,10 +21,12 @@ import trimesh
 class Material:
     """A library material (`name`); with `mix_with`, the Lambertian mixture of `name` (weight
     0) and `mix_with` (weight 1) by the (H, W) map `weight` on the shape's UVs, tiled `repeat`
-    times. `coating` is the coating reflectance of ``reflective_glazing``."""
+    times. `coating` is the coating reflectance of ``reflective_glazing`` and `base` the
+    library material of its diffuse base (the room, blind or curtain seen through the glass)."""
 
     name: str
     coating: float = 0.3
+    base: str = "interior_dark"
     mix_with: str | None = None
     weight: np.ndarray | None = field(default=None, compare=False)
     repeat: tuple[float, float] = (1.0, 1.0)

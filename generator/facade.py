@@ -1,0 +1,162 @@
+"""Facade clutter of the building background (issue 15 item 1): weathering, brickwork, window
+frames, sills and what is behind the glass, all seeded and all cheap (weight maps and a few
+merged meshes; docs/generator.md "Deviations").
+
+Before this, a house front was one material mixed with concrete by three-cell value noise
+(16-34 cm texels) with bare glazing boxes on it: at 250-400 m the pan saw large uniform walls
+and a grid of identical dark panes, a spectrum steeper than natural (slope -1.63 to -1.69,
+none of the frames in Tolhurst, Tadmor & Chao's 1992 range, docs/realism.md). Real facades
+carry structure at every scale down to centimetres; what is modelled here, and why:
+
+* **Soiling** (plaster and concrete fronts): dust and soot deposits mixed toward a dark, flat
+  grime endmember (GRIME, aged asphalt: carbonaceous and dark in the NIR as soot is). Three
+  parts, after the staining patterns of Chew & Tan (Constr. Build. Mater. 17:181-187, 2003,
+  "Facade staining arising from design features"): a diffuse fractal stain field (value noise
+  from 3 cells down to ~16 cm, octave amplitudes halving: weathering has no preferred scale),
+  run-off streaks washed down from the ends of every window sill (they collect dirt from the
+  sill and deposit it below), and a rain-splash band at the foot of the wall.
+* **Brickwork** (brick fronts): stretcher bond of 215 x 65 mm bricks with 10 mm joints (work
+  size of BS EN 771-1 / the UK standard brick), the mortar as the concrete endmember, each
+  brick's reflectance drawn toward it by 0-BRICK_VARIATION (fired bricks of one wall differ).
+* **Window frames, mullions, transoms and sills**: painted or anodised frames (6-10 cm) around
+  every pane, a mullion in panes wider than 1 m, a transom in some, and a concrete sill below.
+* **What is behind the glass**: each pane shows a dark room or, in a seeded share of windows, a
+  blind or curtain drawn down part of the way (a light fabric as the glazing's diffuse base,
+  seen through the coated glass; hsuav.generator.material_library `reflective_glazing`).
+
+Weight maps: row 0 is the bottom of the facade (Mitsuba's rectangle UV v runs up the wall, as
+the mixed bitmap reads it), column 0 its left end seen from the camera.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from hsuav.generator import material_library as lib
+
+GRIME = "asphalt"  # the soiling endmember (dark, spectrally flat: soot and dust deposits)
+TEXEL_M = 0.04  # soiling-map texel, m (a pan pixel is 3-14 cm at 250-400 m)
+MAX_TEXELS = 768  # per side of a soiling map
+STAIN_MAX = 0.18  # the diffuse stain field's largest grime share
+STAIN_FINEST_M = 0.16  # cell size of the stain field's finest octave, m
+STREAK_MAX = (0.25, 0.55)  # a run-off streak's grime share at the sill, range
+SPLASH_M = (0.3, 0.8)  # height of the rain-splash band, m
+SPLASH_MAX = 0.3
+BRICK_M, COURSE_M, JOINT_M = 0.225, 0.075, 0.01  # brick + joint, course + joint, joint, m
+BRICK_TEXELS = 6  # texels per course (one of them the bed joint: 1.25 cm)
+BRICK_BLOCK = (32, 16)  # courses, bricks per course of the tiled brick map
+BRICK_VARIATION = 0.18  # a brick's largest share of the mortar endmember
+FRAME_M = (0.06, 0.1)  # frame width, m
+FRAME_MATERIALS = ("abs_white", "paint_grey", "aluminium_anodised")
+BLIND_MATERIALS = ("abs_white", "plaster", "paint_grey")
+BLIND_SHARE = 0.45  # of windows with a blind or curtain drawn
+
+
+@dataclass(frozen=True)
+class Window:
+    """A window opening on a facade: centre x (world, m), sill height and size (m)."""
+
+    x: float
+    z: float
+    w: float
+    h: float
+
+
+def soiling_map(
+    x0: float, width_m: float, height_m: float, windows: list[Window], rng: np.random.Generator
+) -> np.ndarray:
+    """Grime share (0-1) over a facade whose left end is at world x0: stains, sill streaks and
+    the splash band (module docstring). Shape (rows up the wall, columns left to right)."""
+    texel = max(TEXEL_M, max(width_m, height_m) / MAX_TEXELS)
+    nx, nz = max(int(round(width_m / texel)), 8), max(int(round(height_m / texel)), 8)
+    # octaves from 3 cells across the facade's long side down to cells of ~STAIN_FINEST_M
+    octaves = max(int(math.ceil(math.log2(max(width_m, height_m) / STAIN_FINEST_M / 3))) + 1, 1)
+    w = STAIN_MAX * lib.value_noise((nz, nx), rng, cells=3, octaves=octaves) ** 2
+    cols = (np.arange(nx) + 0.5) * texel + x0
+    rows = (np.arange(nz) + 0.5) * texel
+    for win in windows:
+        for end in (-0.5, 0.5):
+            if rng.random() < 0.25:
+                continue  # not every sill end streaks
+            xs = win.x + end * win.w + float(rng.uniform(-0.05, 0.05))
+            sigma = float(rng.uniform(0.04, 0.12))
+            length = float(rng.uniform(0.6, 2.5))
+            amp = float(rng.uniform(*STREAK_MAX))
+            c0, c1 = np.searchsorted(cols, [xs - 4 * sigma, xs + 4 * sigma])
+            r0, r1 = np.searchsorted(rows, [win.z - length, win.z])
+            across = np.exp(-0.5 * ((cols[c0:c1] - xs) / sigma) ** 2)
+            along = 1.0 - (win.z - rows[r0:r1]) / length  # 1 at the sill, 0 at its end
+            patch = w[r0:r1, c0:c1]
+            w[r0:r1, c0:c1] = np.maximum(patch, amp * along[:, None] * across[None, :])
+    splash = float(rng.uniform(*SPLASH_M))
+    band = SPLASH_MAX * np.clip(1.0 - rows / splash, 0.0, 1.0) ** 2
+    w = np.maximum(w, band[:, None] * (0.6 + 0.4 * lib.value_noise((nz, nx), rng, cells=24)))
+    return np.clip(w, 0.0, 1.0).astype(np.float32)
+
+
+def brick_map(rng: np.random.Generator) -> tuple[np.ndarray, tuple[float, float]]:
+    """A tiled block of stretcher-bond brickwork: mortar 1, each brick 0-BRICK_VARIATION; and
+    the block's size in m (width, height) for the facade's repeat."""
+    courses, bricks = BRICK_BLOCK
+    t = BRICK_TEXELS
+    per_brick = int(round(t * BRICK_M / COURSE_M))  # texels per brick + its head joint
+    joint = max(int(round(t * JOINT_M / COURSE_M)), 1)
+    w = np.empty((courses * t, bricks * per_brick), np.float32)
+    shade = rng.uniform(0.0, BRICK_VARIATION, (courses, bricks)).astype(np.float32)
+    for c in range(courses):
+        row = np.repeat(shade[c], per_brick)
+        row = np.roll(row, (per_brick // 2) * (c % 2))  # half-brick offset every other course
+        heads = (np.arange(row.size) + (per_brick // 2) * (c % 2)) % per_brick < joint
+        row = np.where(heads, 1.0, row)
+        w[c * t : (c + 1) * t] = row
+        w[c * t : c * t + joint] = 1.0  # bed joint
+    return w, (bricks * BRICK_M, courses * COURSE_M)
+
+
+_UNIT_BOX = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+
+
+def _box(cx: float, cy: float, cz: float, ex: float, ey: float, ez: float) -> trimesh.Trimesh:
+    """An axis-aligned box (centre, extents; m) from one template: ~20x cheaper than
+    trimesh.creation.box, and a house front has ~1,000 of them."""
+    verts = _UNIT_BOX.vertices * (ex, ey, ez) + (cx, cy, cz)
+    return trimesh.Trimesh(verts, _UNIT_BOX.faces, process=False)
+
+
+def window_parts(
+    win: Window, y: float, rng: np.random.Generator
+) -> tuple[list[trimesh.Trimesh], list[trimesh.Trimesh], list[tuple[str, trimesh.Trimesh]]]:
+    """The boxes of one window on the wall plane y (the facade faces -y): frame members, the
+    sill, and the glazing panes with the base each shows ('interior_dark' or a blind's
+    material). Frames stand 2 cm proud of the glass, the sill 8 cm."""
+    fw = float(rng.uniform(*FRAME_M))
+    zc = win.z + win.h / 2
+    fy = y - 0.07  # frame depth 0.08: its front at y - 0.11, the glass front at y - 0.085
+    frame = [
+        _box(win.x, fy, win.z + win.h - fw / 2, win.w, 0.08, fw),
+        _box(win.x, fy, win.z + fw / 2, win.w, 0.08, fw),
+        _box(win.x - win.w / 2 + fw / 2, fy, zc, fw, 0.08, win.h),
+        _box(win.x + win.w / 2 - fw / 2, fy, zc, fw, 0.08, win.h),
+    ]
+    if win.w > 1.0:
+        frame.append(_box(win.x, fy, zc, fw * 0.8, 0.08, win.h))  # mullion
+    if rng.random() < 0.4:
+        frame.append(_box(win.x, fy, win.z + 0.7 * win.h, win.w, 0.08, fw * 0.8))  # transom
+    sill = [_box(win.x, y - 0.08, win.z - 0.02, win.w + 0.12, 0.16, 0.04)]
+    gw, gh = win.w - 2 * fw, win.h - 2 * fw
+    panes: list[tuple[str, trimesh.Trimesh]] = []
+    drawn = float(rng.uniform(0.15, 1.0)) if rng.random() < BLIND_SHARE else 0.0
+    blind = str(rng.choice(BLIND_MATERIALS))
+    top = win.z + fw + gh
+    if drawn > 0.0:
+        panes.append((blind, _box(win.x, y - 0.06, top - drawn * gh / 2, gw, 0.05, drawn * gh)))
+    if drawn < 1.0:
+        rest = (1.0 - drawn) * gh
+        panes.append(
+            ("interior_dark", _box(win.x, y - 0.06, win.z + fw + rest / 2, gw, 0.05, rest))
+        )
+    return frame, sill, panes
