@@ -21,18 +21,21 @@ import numpy as np
 
 
 def _world(mi, frames: int, quality):
-    """The demo's building sequence, events off, storing the contract's cube + pan (+ mask)."""
-    from hsuav.generator.planner import plan_dataset
+    """The demo's building sequence, events off, storing the contract's cube + pan (+ mask);
+    its target shown (planner.shown: the plan as generate would render it, then checked again
+    with its events off, another seed if they hid it)."""
+    from hsuav.generator.planner import plan_dataset, shown
     from hsuav.generator.specs import load_background, load_dataset
     from hsuav.generator.world import World
 
     spec = load_dataset("datasets/demo.yaml")
+    bg_spec = load_background("backgrounds/building.yaml")
     plan = next(p for p in plan_dataset(spec) if p.background == "building")
-    plan = plan.model_copy(update={"events": [], "frames": frames})
+    plan = shown(plan, spec, bg_spec).model_copy(update={"events": [], "frames": frames})
     spec = spec.model_copy(
         update={"outputs": spec.outputs.model_copy(update={"raw": False, "clean": False})}
     )
-    return spec, World(mi, plan, spec, load_background("backgrounds/building.yaml"), quality)
+    return spec, World(mi, shown(plan, spec, bg_spec, redraw="seed"), spec, bg_spec, quality)
 
 
 def main() -> None:

@@ -28,7 +28,10 @@ BGS = ("building", "tile", "glass", "sky", "wood")
 
 def still_share(config: str = "datasets/paper.yaml") -> tuple[float, int]:
     """(share of frames whose camera holds still, total frames) of a config's plans: camera
-    jitter and tracking move every frame, a pan moves the frames of its window."""
+    jitter and tracking move every frame, a pan moves the frames of its window. Counted on the
+    plans as drawn (planner.plan_dataset), without the visibility check, which would ray-cast
+    every sequence of the config first (a redrawn sequence's events may differ). The frames
+    this benchmark renders are noise_world's, which are checked."""
     from hsuav.generator.planner import plan_dataset
     from hsuav.generator.specs import load_dataset
 

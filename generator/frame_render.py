@@ -125,7 +125,9 @@ def noise_record(quality, measured: dict[str, dict], counts: dict[str, int]) -> 
 def noise_world(mi, background: str, quality, width: int = 409, height: int = 217, seed: int = 7):
     """The World of the noise checks: one MIN_STILL-frame sequence of a packaged background
     spec at width x height (focal lengths scaled so the field of view is the full-size one),
-    events off, a quadcopter in view."""
+    events off, a quadcopter in view (planner.shown: a seed whose scene hides it, as seed 7 does
+    at 40x22 on tile, is replaced by the next seed that shows it)."""
+    from hsuav.generator.planner import shown
     from hsuav.generator.specs import CameraSpec, DatasetSpec, SequencePlan, load_background
     from hsuav.generator.world import MIN_STILL, World
 
@@ -143,7 +145,8 @@ def noise_world(mi, background: str, quality, width: int = 409, height: int = 21
         id=f"noise_{background}", background=background, frames=MIN_STILL, seed=seed,
         uav_type="quadcopter",
     )  # fmt: skip
-    return World(mi, plan, spec, load_background(f"backgrounds/{background}.yaml"), quality)
+    bg_spec = load_background(f"backgrounds/{background}.yaml")
+    return World(mi, shown(plan, spec, bg_spec, redraw="seed"), spec, bg_spec, quality)
 
 
 def scene_noise(

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import hashlib
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -135,11 +137,10 @@ def draw_events(spec: DatasetSpec, n: int, rng: np.random.Generator) -> list[Eve
     return ev
 
 
-def plan_dataset(spec: DatasetSpec, bg_specs: dict | None = None) -> list[SequencePlan]:
-    """Every sequence's plan: ids, frames, seeds and events (no scene is sampled). With the
-    background specs (`bg_specs`, {background: spec}) every plan is also passed through
-    :func:`shown` (a scene plan per sequence: about 0.2 s each, so generate calls `shown` per
-    sequence just before rendering it instead, and checks explicit sequences up front)."""
+def plan_dataset(spec: DatasetSpec) -> list[SequencePlan]:
+    """Every sequence's plan as drawn: ids, frames, seeds and events (no scene is sampled, no
+    visibility check). What renders a plan renders :func:`shown` of it: generate's worker per
+    sequence just before rendering it, :func:`shown_plans` for other callers (lazily)."""
     plans: list[SequencePlan] = []
     for bg, alloc in spec.backgrounds.items():
         for split, total in alloc.frames.items():
@@ -152,9 +153,16 @@ def plan_dataset(spec: DatasetSpec, bg_specs: dict | None = None) -> list[Sequen
         raise SpecError(f"sequence ids {dup} appear more than once")
     for p in plans:
         validate_plan(p, spec)
-    if bg_specs is not None:
-        plans = [shown(p, spec, bg_specs[p.background]) for p in plans]
     return plans
+
+
+def shown_plans(spec: DatasetSpec, bg_specs: dict) -> Iterator[SequencePlan]:
+    """plan_dataset's plans, each passed through :func:`shown` as it is taken (`bg_specs`:
+    {background: spec}). Lazy, because the check ray-casts up to PRESENT_SAMPLES frames of a
+    scene plan (0.05-1 s a sequence): a caller that renders a few sequences checks those only,
+    and a big config is not checked serially before anything renders."""
+    for p in plan_dataset(spec):
+        yield shown(p, spec, bg_specs[p.background])
 
 
 def draw_plan(
@@ -169,18 +177,31 @@ def draw_plan(
     )
 
 
-def shown(plan: SequencePlan, spec: DatasetSpec, bg_spec) -> SequencePlan:
-    """`plan` if its scene shows the target (check_shown); a drawn sequence that does not is
-    redrawn (the next seed of its id, up to MAX_DRAWS: deterministic); an explicit sequence
-    (spec.sequences, taken as written) that does not is a SpecError naming the problem."""
-    explicit = any(p.id == plan.id for p in spec.sequences)
+def shown(
+    plan: SequencePlan,
+    spec: DatasetSpec,
+    bg_spec,
+    redraw: Literal["draw", "seed", "never"] | None = None,
+) -> SequencePlan:
+    """The plan to render for `plan`: itself if its scene shows the target (check_shown), else
+    a redraw, up to MAX_DRAWS, deterministic. `redraw` "draw" (the default for a sequence
+    plan_dataset drew): the next draw of its id (seed and events, draw_plan); "seed": the plan as
+    built with the next seed of its id (a scene built by hand, a benchmark's or a noise check's:
+    its other fields kept); "never" (the default for an explicit sequence, spec.sequences, taken
+    as written): a SpecError naming the problem. Every caller that renders a plan goes through
+    here: generate's worker, shown_plans, frame_render.noise_world, the benchmarks."""
+    if redraw is None:
+        redraw = "never" if any(p.id == plan.id for p in spec.sequences) else "draw"
     problem = check_shown(plan, spec, bg_spec)
     if not problem:
         return plan
-    if explicit:
+    if redraw == "never":
         raise SpecError(f"sequence {plan.id}: {problem}")
     for draw in range(1, MAX_DRAWS):
-        again = draw_plan(spec, plan.id, plan.background, plan.split, plan.frames, draw)
+        if redraw == "seed":
+            again = plan.model_copy(update={"seed": seed_for(plan.seed, plan.id, draw)})
+        else:
+            again = draw_plan(spec, plan.id, plan.background, plan.split, plan.frames, draw)
         validate_plan(again, spec)
         if not (problem := check_shown(again, spec, bg_spec)):
             return again

@@ -47,8 +47,8 @@ def test_an_invisible_start_is_redrawn_with_a_seeded_next_draw():
     bg = {"sky": load_background(spec.background_specs["sky"])}
     unchecked = {p.id: p for p in planner.plan_dataset(spec)}
     assert planner.check_shown(unchecked["sky_test_001"], spec, bg["sky"]).startswith("frame 0")
-    checked = {p.id: p for p in planner.plan_dataset(spec, bg)}
-    again = {p.id: p for p in planner.plan_dataset(spec, bg)}
+    checked = {p.id: p for p in planner.shown_plans(spec, bg)}
+    again = {p.id: p for p in planner.shown_plans(spec, bg)}
     assert checked == again
     redrawn = checked["sky_test_001"]
     assert redrawn.seed != unchecked["sky_test_001"].seed
@@ -65,7 +65,28 @@ def test_an_explicit_sequence_that_hides_its_target_is_refused():
     spec = spec.model_copy(update={"sequences": [seq]})
     bg = {"building": load_background("backgrounds/building.yaml")}
     with pytest.raises(planner.SpecError, match="sequence edge: the target is visible in 33%"):
-        planner.plan_dataset(spec, bg)
+        list(planner.shown_plans(spec, bg))
+
+
+def test_shown_plans_check_only_what_is_taken_and_a_hand_built_plan_keeps_its_fields(monkeypatch):
+    """The check runs as each plan is taken (a benchmark rendering one sequence of a big config
+    ray-casts one); a plan built by hand that hides its target gets another seed and keeps its
+    other fields (redraw "seed": a benchmark's, a noise check's), or is refused ("never")."""
+    spec = _sky_only("datasets/ci.yaml")
+    bg = {"sky": load_background(spec.background_specs["sky"])}
+    checked = []
+    real = planner.check_shown
+    monkeypatch.setattr(planner, "check_shown", lambda p, *a: checked.append(p.id) or real(p, *a))
+    first = next(planner.shown_plans(spec, bg))
+    assert checked == [first.id] == ["sky_test_000"]
+    hidden = next(p for p in planner.plan_dataset(spec) if p.id == "sky_test_001")  # draw 0
+    with pytest.raises(planner.SpecError, match="sequence sky_test_001: frame 0 shows"):
+        planner.shown(hidden, spec, bg["sky"], redraw="never")
+    drawn = planner.shown(hidden, spec, bg["sky"])  # a drawn plan: the next draw
+    assert drawn.seed != hidden.seed and planner.check_shown(drawn, spec, bg["sky"]) == ""
+    again = planner.shown(hidden, spec, bg["sky"], redraw="seed")  # as if built by hand
+    assert again.seed != hidden.seed and planner.check_shown(again, spec, bg["sky"]) == ""
+    assert again.model_copy(update={"seed": hidden.seed}) == hidden  # nothing else changed
 
 
 @pytest.mark.render
