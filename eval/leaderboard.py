@@ -1,4 +1,5 @@
-"""Score a whole run (`hsuav score RUN`): metrics.json, leaderboard.csv, leaderboard.md.
+"""Score a whole run (`hsuav score RUN`): metrics.json (+ metrics_curves.json.gz), leaderboard.csv,
+leaderboard.md.
 
 For every tracker of the run manifest: overall scores, per background (the sequence's
 ``background`` in dataset.json / meta.json), per attribute (per-frame flags of groundtruth.csv,
@@ -13,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -453,11 +453,14 @@ def to_markdown(scores: RunScores) -> str:
 
 
 def write_outputs(scores: RunScores, out_dir: Path | None = None) -> list[Path]:
-    """metrics.json, leaderboard.csv, leaderboard.md in `out_dir` (default: the run folder)."""
+    """metrics.json, leaderboard.csv, leaderboard.md and metrics_curves.json.gz (the curves of
+    metrics.json, hsuav.eval.metrics_file) in `out_dir` (default: the run folder)."""
+    from hsuav.eval.metrics_file import write_metrics
+
     out_dir = Path(out_dir or scores.run)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "metrics.json", out_dir / "leaderboard.csv", out_dir / "leaderboard.md"]
-    paths[0].write_text(json.dumps(scores.to_dict(), indent=1) + "\n")
+    metrics, curves = write_metrics(out_dir, scores.to_dict())
+    paths = [metrics, out_dir / "leaderboard.csv", out_dir / "leaderboard.md"]
     paths[1].write_text(to_csv(scores))
     paths[2].write_text(to_markdown(scores))
-    return paths
+    return [*paths, curves]

@@ -7,7 +7,7 @@ Layout (every link relative, no server, no network, no external script or font):
     <out>/plots/*.png|svg            hsuav.eval.plots curve plots (PNG shown, SVG linked)
     <out>/sequences/<seq>.html       per-sequence scores, a frame strip and an animation
     <out>/sequences/<seq>_strip.png|svg, <seq>.gif
-    <out>/metrics.json, leaderboard.csv, leaderboard.md
+    <out>/metrics.json, metrics_curves.json.gz, leaderboard.csv, leaderboard.md
 """
 
 from __future__ import annotations
@@ -210,7 +210,8 @@ def write_report(scores: lb.RunScores, dataset_root: Path, out: Path, strip_coun
         f"{e(scores.protocol.description)}. Absent ground-truth frames are excluded from every "
         f"metric; scores are sequence means. Paper columns: {e(lb.PAPER_REF)} (their data, "
         f"not this dataset).</p>",
-        '<p class="note">Data: <a href="metrics.json">metrics.json</a>, '
+        '<p class="note">Data: <a href="metrics.json">metrics.json</a> (its curves: '
+        '<a href="metrics_curves.json.gz">metrics_curves.json.gz</a>), '
         '<a href="leaderboard.csv">leaderboard.csv</a>, '
         '<a href="leaderboard.md">leaderboard.md</a>. Click a column header to sort.</p>',
         "<h2>Overall</h2>",

@@ -10,6 +10,7 @@ One reproduction folder holds one dataset and one parameter set per tracker::
     RUN/run/                tracker results, OTB/got10k layout (hsuav bench; resumable)
     RUN/report/             the HTML report, OTB protocol (index.html, metrics.json, plots)
     RUN/hot_protocol/       metrics.json, leaderboard.csv/.md under the HOT protocol
+                            (each metrics.json with its curves, metrics_curves.json.gz)
 
 Before anything is rendered the folder is checked (`preflight`): a dataset of another config, or
 tracker results made with other parameters, are refused with one line; nothing is mixed.
@@ -229,17 +230,19 @@ def score_and_report(layout: Layout, n_resamples: int, seed: int, progress=None)
 
 def export_tables(layout: Layout, dest: Path, scores=None) -> list[Path]:
     """Copy the committed outcome to `dest` (results/paper/): leaderboard.md/.csv and
-    metrics.json of both protocols, the overall/per-background/per-attribute plots (PNG and SVG),
-    per-background and per-attribute tables, and the dataset identity with the generator
-    version (dataset.json). Replaces what `dest` held, through a temporary folder."""
+    metrics.json with its metrics_curves.json.gz of both protocols, the overall/per-background/
+    per-attribute plots (PNG and SVG), per-background and per-attribute tables, and the dataset
+    identity with the generator version (dataset.json). Replaces what `dest` held, through a
+    temporary folder."""
     from hsuav.dataset import dataset_identity
+    from hsuav.eval.metrics_file import CURVES_FILE, METRICS_FILE
 
     dest = Path(dest)
     tmp = dest.with_name(dest.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / "plots").mkdir(parents=True)
     (tmp / "hot").mkdir()
-    for name in ("leaderboard.md", "leaderboard.csv", "metrics.json"):
+    for name in ("leaderboard.md", "leaderboard.csv", METRICS_FILE, CURVES_FILE):
         shutil.copy2(layout.report / name, tmp / name)
         shutil.copy2(layout.hot / name, tmp / "hot" / name)
     for p in sorted((layout.report / "plots").glob("*")):

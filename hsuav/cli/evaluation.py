@@ -191,8 +191,8 @@ def score(
         fail("give either a RUN folder or --gt/--pred, not both")
     scores = lb.score_run(run, dataset, protocol)
     paths = lb.write_outputs(scores)
-    if as_json:
-        print(paths[0].read_text())
+    if as_json:  # the whole document, curves included (on disk: metrics.json + its curves file)
+        print(json.dumps(scores.to_dict(), indent=1))
         return
     head, rows = lb.overall_table(scores)
     if len(head) > 7:  # fold the paper's three columns into one so the table fits 80 columns

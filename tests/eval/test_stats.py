@@ -12,6 +12,7 @@ import pytest
 from hsuav.eval import bench as B
 from hsuav.eval import leaderboard as lb
 from hsuav.eval import stats as S
+from hsuav.eval.metrics_file import read_metrics
 from hsuav.testing.plugin import PLUGIN, make_moving_target_dataset
 
 DRAWS = 400  # repeated experiments per rate; binomial sd of a 0.95 rate over 400 is 0.011
@@ -127,6 +128,8 @@ def test_a_scored_run_carries_intervals_and_pairwise_tests(tmp_path):
     lb.write_outputs(scores)
     m = json.loads((run / "metrics.json").read_text())
     assert m["statistics"]["n_resamples"] == 200 and m["statistics"]["seed"] == 3
+    assert m["statistics"]["trackers"]["tmpl-test"]["overall"]["auc"] == list(gi.auc)
+    m = read_metrics(run)  # with the curves file: the bands
     assert len(m["statistics"]["trackers"]["tmpl-test"]["overall"]["success_band"][0]) == 21
     md = (run / "leaderboard.md").read_text()
     assert "AUC [95 % CI]" in md and f"{o.auc:.3f} [{gi.auc[0]:.3f}, {gi.auc[1]:.3f}]" in md
