@@ -257,6 +257,32 @@ PANE_TILT_RMS_RAD = 0.002
 bow and installation tolerances, enough to break the reflected scene into the offset facets of
 real glass facades (a modelling choice, not a measured distribution)."""
 SURROUNDING_TREES = (3, 8)
+SKYLINE_DISTANCE_M = (600.0, 2000.0)
+SKYLINE_HALF_SPAN_RAD = 0.35  # +-20 degrees about the camera's back direction
+SKYLINE_BLOCKS = (50, 90)
+SKYLINE_HEIGHT_M = (12.0, 90.0)
+"""A distant skyline behind the glass background's camera (issue 15 item 1): what a curtain
+wall mirrors between the near blocks and the sky, near the horizon, as a city's facades do.
+Blocks 600-2000 m out within +-20 degrees of the back direction (the mirrored view of a
+telephoto camera and its pans), 12-90 m tall: a modelling choice for a mid-rise city, not a
+measured distribution; merged, plaster and concrete."""
+
+
+def _skyline(rng: np.random.Generator) -> dict[str, list[trimesh.Trimesh]]:
+    """The skyline's blocks by material (SKYLINE_* above), facing the camera's back (-y)."""
+    out: dict[str, list[trimesh.Trimesh]] = {"plaster": [], "concrete": []}
+    for _ in range(_ui(rng, SKYLINE_BLOCKS)):
+        az = rng.uniform(-SKYLINE_HALF_SPAN_RAD, SKYLINE_HALF_SPAN_RAD)
+        r = rng.uniform(*SKYLINE_DISTANCE_M)
+        bw, bd, bh = (
+            rng.uniform(20.0, 70.0),
+            rng.uniform(15.0, 40.0),
+            rng.uniform(*SKYLINE_HEIGHT_M),
+        )
+        b = trimesh.creation.box(extents=(bw, bd, bh))
+        b.apply_translation([r * math.sin(az), -r * math.cos(az) - bd / 2, bh / 2])
+        out[str(rng.choice(list(out)))].append(b)
+    return out
 
 
 def _panes(
@@ -336,6 +362,11 @@ def glass(spec: GlassSpec, rng, vfov: float, cam_h: float) -> BackgroundScene:
         trunks.append(trunk)
     shapes["surround_crowns"] = mesh_shape("surround_crowns", crowns, Material("leaves"), True)
     shapes["surround_trunks"] = mesh_shape("surround_trunks", trunks, Material("bark"))
+    # the skyline draws from its own stream (seeded by the layout): a seed's facade and view
+    # stay those it had before the skyline
+    for mat, boxes in _skyline(np.random.default_rng([int(d0 * 1e6), 0x5C1])).items():
+        if boxes:
+            shapes[f"skyline_{mat}"] = mesh_shape(f"skyline_{mat}", boxes, Material(mat))
     lo, hi = spec.uav_range_m
     pitch0 = _pitch_to_fill(h, d0, cam_h, vfov)
     groups = {"glass": ["glazing"], "mullion": ["mullions"]}

@@ -77,3 +77,26 @@ def test_building_windows_have_frames_sills_and_varied_interiors():
     assert all(m.weight is not None and m.weight.std() > 0.01 for m in fronts)
     again = ScenePlan(plan, spec, bg).bg.shapes
     assert np.array_equal(again["sills"].vertices, shapes["sills"].vertices)
+
+
+def test_glass_mirrors_a_distant_skyline_behind_the_camera():
+    # the skyline's blocks lie 600-2000 m behind the camera and, seen from it, cover most
+    # azimuths within 10 degrees of the back direction (the curtain wall's mirrored view)
+    from hsuav.generator.plan import ScenePlan
+    from hsuav.generator.specs import SequencePlan, load_background, load_dataset
+
+    spec = load_dataset("datasets/realism.yaml")
+    plan = SequencePlan(id="g", background="glass", frames=8, seed=4, uav_type="quadcopter")
+    shapes = ScenePlan(plan, spec, load_background("backgrounds/glass.yaml")).bg.shapes
+    blocks = [s for k, s in shapes.items() if k.startswith("skyline_")]
+    v = np.concatenate([s.vertices for s in blocks])
+    assert v[:, 1].max() < -500.0 and v[:, 1].min() > -2100.0
+    assert v[:, 2].max() <= B.SKYLINE_HEIGHT_M[1] + 1e-9
+    covered = np.zeros(201, bool)
+    az = np.radians(np.linspace(-10.0, 10.0, 201))
+    for s in blocks:
+        tri = s.triangles().reshape(-1, 12, 3, 3)  # 12 triangles per box
+        for box in tri:
+            a = np.arctan2(box[..., 0], -box[..., 1])
+            covered |= (az >= a.min()) & (az <= a.max())
+    assert covered.mean() > 0.8
