@@ -39,7 +39,8 @@ from hsuav.identity import IdentityError
 # Draft frames (independent sampler), and so tests/data/tiny.yaml's fingerprint, are unchanged.
 # 3, the auto-exposure meters a film binned 2x2 and 3x3 median-filtered against MC noise; coated
 # glazing without negative radiance (plastic's nonlinear series); building facade clutter
-# (soiling, brickwork, window frames, sills, blinds; generator/facade.py).
+# (soiling, brickwork, window frames, sills, blinds; generator/facade.py); the glass background's
+# distant skyline.
 OUTPUT_VERSION = 3
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 
