@@ -28,6 +28,25 @@ import typer
 from rich.console import Console
 from typer.core import TyperGroup
 
+
+def _click_modules() -> list:
+    """click itself and the copy typer runs its parser on: typer >= 0.20 vendors click as
+    typer._click, whose exceptions (NoSuchOption, BadParameter, Exit, ...) are not the installed
+    click's classes, so a handler that names only one of them misses the other's."""
+    mods = [click]
+    try:
+        from typer import _click as vendored
+    except ImportError:
+        return mods
+    return mods + [vendored] if vendored is not click else mods
+
+
+_CLICK = _click_modules()
+_USAGE_ERRORS = tuple(m.exceptions.ClickException for m in _CLICK)
+_EXITS = tuple(
+    c for m in _CLICK for c in (getattr(m.exceptions, n, None) for n in ("Exit", "Abort")) if c
+)
+
 DEBUG_ENV = "HSUAV_DEBUG"
 BUG_EXIT_CODE = 70  # sysexits EX_SOFTWARE: an internal error, told apart from bad input (1)
 
@@ -104,10 +123,10 @@ class HsuavGroup(TyperGroup):
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
-        except (typer.Exit, typer.Abort, click.exceptions.Exit, click.exceptions.Abort):
+        except (typer.Exit, typer.Abort, *_EXITS):
             raise
-        except click.ClickException:
-            raise  # usage errors: click prints them
+        except _USAGE_ERRORS:
+            raise  # usage errors (an unknown option, a bad value): click prints them, exit 2
         except Exception as exc:
             debug = bool(ctx.params.get("debug")) or os.environ.get(DEBUG_ENV, "") not in ("", "0")
             if isinstance(exc, OSError) and exc.errno == errno.EPIPE:

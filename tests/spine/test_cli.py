@@ -90,3 +90,16 @@ def test_central_handler_one_line_for_errors_a_bug_report_for_the_rest(tmp_path)
         assert (
             debug.exit_code == BUG_EXIT_CODE and "Traceback (most recent call last)" in debug.stderr
         )
+
+
+def test_usage_errors_are_usage_errors_not_bug_reports(tmp_path):
+    """An unknown option or a bad value is click's usage error (exit 2, names the option), not
+    'internal error' (typer vendors click: its exceptions are not the installed click's)."""
+    for args, says in (
+        (("report", tmp_path, "--out", tmp_path / "r", "--plugin", "X"), "No such option"),
+        (("bench", tmp_path, "--trackers", "kcf", "--out", tmp_path / "b", "--workers", "x"),
+         "Invalid value for '--workers'"),
+    ):  # fmt: skip
+        r = hsuav(*map(str, args))
+        assert r.returncode == 2, (args, r.returncode, r.stderr)
+        assert says in r.stderr and "internal error" not in r.stderr, r.stderr
