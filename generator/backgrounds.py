@@ -200,7 +200,7 @@ def _tile_weight(
     of every cell (its true share of the cell), tile faces 0 plus, with `rng`, a per-tile soiling
     share (uniform in [0, TILE_SOIL_MAX]: tiles differ in reflectance, as glazed tiles of one
     facade do) and vertical run-off streaks (value noise stretched 8x down the facade). Row 0
-    is the top of the facade's UV space."""
+    is the bottom of the facade (Mitsuba's rectangle UV v runs up the wall, generator/facade.py)."""
     g = max(int(round(res * grout_m / tile_m)), 1)
     n = TILE_BLOCK if rng is not None else 1
     w = np.zeros((n * res, n * res), dtype=np.float32)
