@@ -90,6 +90,7 @@ class _OpenCVPeer(Tracker):
         w = max(min(_round(box.x + box.w), frame.width) - x0, 1)
         h = max(min(_round(box.y + box.h), frame.height) - y0, 1)
         self.tracker = self._create()
+        self.broken: str | None = None  # OpenCV's assertion that stopped update(), if any
         import cv2
 
         try:
@@ -109,19 +110,27 @@ class _OpenCVPeer(Tracker):
         t0 = time.perf_counter()
         img = _to_bgr8(frame.cube, self.bands, self.scale)
         convert_s = time.perf_counter() - t0
-        ok, rect = self.tracker.update(img)
+        ok = False
+        if self.broken is None:
+            import cv2
+
+            try:
+                ok, rect = self.tracker.update(img)
+            except cv2.error as exc:
+                # CSRT asserts inside its own update on some frames (copyMakeBorder on an empty
+                # patch; the CI set's glass_test_000 after the session-4 glazing fix): the
+                # published tracker cannot go on, so it is lost from here on, which is what its
+                # ok=False means, and keeps its last box with confidence 0
+                self.broken = str(exc).strip().splitlines()[-1]
         if ok:
             self.box = Box(*(float(v) for v in rect))
         box, vis, _, _ = pt.place_box(
             self.box.cx, self.box.cy, self.box.w, self.box.h, frame.width, frame.height
         )
-        return Prediction(
-            box,
-            float(ok) * min(max(vis, 0.0), 1.0),
-            math.nan,
-            math.nan,
-            {"ok": bool(ok), "convert_s": convert_s, "visible_fraction": vis},
-        )
+        info = {"ok": bool(ok), "convert_s": convert_s, "visible_fraction": vis}
+        if self.broken is not None:
+            info["opencv_error"] = self.broken
+        return Prediction(box, float(ok) * min(max(vis, 0.0), 1.0), math.nan, math.nan, info)
 
 
 @register("opencv-kcf", OpenCVParams)

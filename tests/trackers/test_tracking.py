@@ -187,3 +187,22 @@ def test_opencv_csrt_on_a_sliver_box_fails_with_a_tracker_error_not_a_cv2_crash(
         assert "cannot initialise on the 3x1 px box" in str(exc)
     else:
         assert tracker.update(scene.frame(box, 1)).box.w > 0
+
+
+def test_opencv_csrt_that_asserts_inside_update_is_lost_from_then_on_not_a_crash():
+    """An OpenCV assertion inside update() (CSRT's on the CI set's glass_test_000) ends the
+    published tracker's run: it reports its last box with confidence 0 for that frame and every
+    later one, and says why. Triggered for real here by a frame that no longer holds the box's
+    region (OpenCV's ROI assertion)."""
+    from hsuav.frame import Frame
+
+    scene = Scene(height=60, width=80, seed=0)
+    box = Box(50.0, 30.0, 10.0, 8.0)
+    tracker = create("opencv-csrt")
+    first = scene.frame(box, 0)
+    tracker.init(first, box)
+    small = Frame(first.cube[:8, :8].copy(), first.wavelengths_nm, index=1)
+    lost = tracker.update(small)
+    assert lost.confidence == 0.0 and "Assertion failed" in lost.extra["opencv_error"]
+    later = tracker.update(scene.frame(box, 2))
+    assert later.confidence == 0.0 and later.extra["opencv_error"] == lost.extra["opencv_error"]
