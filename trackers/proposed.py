@@ -32,6 +32,7 @@ import copy
 import functools
 import math
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
@@ -41,8 +42,9 @@ from hsuav.trackers.base import Frame, Prediction, Tracker, TrackerError, regist
 from hsuav.trackers.dsst import KCFDSST, KCFDSSTParams
 from hsuav.trackers.kcf import KCF
 
-# The shipped detector (results/models/README.md: how it was made); a path parameter overrides it.
-DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "results" / "models" / "detector-n.onnx"
+# The shipped detector (results/models/README.md: how it was made), package data of hsuav.models
+# so that it is there in a wheel install too; a path parameter overrides it.
+DEFAULT_MODEL = Path(str(files("hsuav.models") / "detector-n.onnx"))
 REGION_MARGIN = 8  # tracking-grid pixels around the search window (fHOG border cells)
 TEMPLATE_SIZE = 24  # appearance template side, pixels
 

@@ -133,6 +133,19 @@ def test_the_built_wheel_installs_and_runs_in_a_fresh_venv(tmp_path):
     assert data.returncode == 0, data.stderr
     n_materials, has_demo = data.stdout.split()
     assert int(n_materials) > 10 and has_demo == "True"
+    # the proposed tracker's shipped detector is in the wheel, where the tracker looks for it
+    model = subprocess.run(
+        [
+            vpy,
+            "-c",
+            "from hsuav.trackers.proposed import DEFAULT_MODEL as m; print(m.is_file(), m)",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert model.returncode == 0, model.stderr
+    assert model.stdout.startswith("True ") and vsite in model.stdout, model.stdout
 
 
 def test_test_file_basenames_are_unique():
