@@ -115,9 +115,9 @@ def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundSc
     balconies: dict[str, list] = {}
     top = 0.0
     win_frac = _u(rng, spec.window_fraction)
-    # facade clutter draws from its own stream (seeded by the layout): the houses, roofs and
-    # view stay those of the same seed before the clutter (generator/facade.py)
-    detail = np.random.default_rng([n, int(d0 * 1e6)])
+    # facade clutter draws from a child stream (spawn draws nothing from the layout stream): the
+    # houses, roofs and view stay those of the same seed before the clutter (generator/facade.py)
+    detail = rng.spawn(1)[0]
     for i, (w, g) in enumerate(zip(widths, gaps)):
         dep, h = _u(rng, spec.house_depth_m), _u(rng, spec.eaves_height_m)
         y = d0 + float(rng.uniform(-8.0, 8.0))
@@ -381,8 +381,8 @@ def glass(spec: GlassSpec, rng, vfov: float, cam_h: float) -> BackgroundScene:
         _u(rng, spec.storey_height_m),
         _u(rng, spec.mullion_width_m),
     )
-    # what the panes show behind the coating draws from its own stream (seeded by the layout)
-    inside = np.random.default_rng([int(d0 * 1e6), 0x6A55])
+    # what the panes show behind the coating draws from a child of the layout stream
+    inside = rng.spawn(1)[0]
     parts, panes = _panes(cx, d0, w, h, sp, st, rng, inside)
     shapes: dict[str, Shape] = {}
     for base, (verts, faces) in sorted(parts.items()):
@@ -422,9 +422,9 @@ def glass(spec: GlassSpec, rng, vfov: float, cam_h: float) -> BackgroundScene:
         trunks.append(trunk)
     shapes["surround_crowns"] = mesh_shape("surround_crowns", crowns, Material("leaves"), True)
     shapes["surround_trunks"] = mesh_shape("surround_trunks", trunks, Material("bark"))
-    # the skyline draws from its own stream (seeded by the layout): a seed's facade and view
-    # stay those it had before the skyline
-    for mat, boxes in _skyline(np.random.default_rng([int(d0 * 1e6), 0x5C1])).items():
+    # the skyline draws from a child of the layout stream: a seed's facade and view stay those
+    # it had before the skyline
+    for mat, boxes in _skyline(rng.spawn(1)[0]).items():
         if boxes:
             shapes[f"skyline_{mat}"] = mesh_shape(f"skyline_{mat}", boxes, Material(mat))
     lo, hi = spec.uav_range_m
@@ -472,9 +472,9 @@ def sky(spec: SkySpec, rng, vfov: float, cam_h: float) -> BackgroundScene:
         clouds.append(blob)
     if clouds:
         shapes["clouds"] = mesh_shape("clouds", clouds, Material("cloud"), smooth=True)
-    # the horizon draws from its own stream (seeded by the view): clouds and pitch stay the seed's
+    # the horizon draws from a child of the layout stream: clouds and pitch stay the seed's
     half = max(HORIZON_HALF_SPAN_FOV * vfov, 0.1)
-    for mat, boxes in _horizon(np.random.default_rng([int(pitch * 1e9), 0x407]), half).items():
+    for mat, boxes in _horizon(rng.spawn(1)[0], half).items():
         shapes[f"horizon_{mat}"] = mesh_shape(f"horizon_{mat}", boxes, Material(mat))
     groups = {"clouds": ["clouds"] if clouds else []}
     return _finish(shapes, rng, spec, cam_h, pitch, spec.uav_range_m, groups)
@@ -557,8 +557,8 @@ def wood(spec: WoodSpec, rng, vfov: float, cam_h: float) -> BackgroundScene:
         trunk.apply_translation([px, py, 0.25 * hgt])
         trunks.append(trunk)
         top = max(top, hgt)
-    # the understorey draws from its own stream (seeded by the layout): the trees stay the seed's
-    under = np.random.default_rng([n, int(d0 * 1e6), 0x5B])
+    # the understorey draws from a child of the layout stream: the trees stay the seed's
+    under = rng.spawn(1)[0]
     for mat, meshes in _understorey(unit_clump, n, half_w, d0, depth, spec, under).items():
         crowns[mat] += meshes
     shapes: dict[str, Shape] = {}
