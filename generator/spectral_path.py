@@ -166,7 +166,6 @@ def _integrator_class(mi):
                     f"spectral_path: max_depth {self.max_depth}, quads {self.quads} and "
                     f"mono_quads {self.mono_quads} must be >= 1"
                 )
-            self._checked: set[int] = set()
 
         def to_string(self) -> str:
             return (
@@ -177,9 +176,9 @@ def _integrator_class(mi):
         def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
             if isinstance(sensor, int):
                 sensor = scene.sensors()[sensor]
-            if id(scene) not in self._checked:
-                check_scene(scene)
-                self._checked.add(id(scene))
+            # every call (about 1 ms on the backgrounds' scenes): a cache keyed by id(scene)
+            # could pass a new scene that reuses a freed one's address
+            check_scene(scene)
             # flush pending work (a moved shape's vertices) so it does not fuse into, and
             # change the hash of, the path kernel: one compiled kernel per scene and sensor
             dr.eval()
