@@ -275,15 +275,18 @@ SUMMARY_COLUMNS = (
     "target_area_px_median",
     "speed_px_median",
     "speed_px_max",
-    *(f"{a}_pct" for a in ATTRIBUTE_COLUMNS),
+    # percent of the frames with the target present: the frames the leaderboard scores an
+    # attribute on (hsuav.eval.leaderboard: flags & present)
+    *(f"{a}_pct_present" for a in ATTRIBUTE_COLUMNS),
 )
 
 
 def sequence_summary(dataset: Path) -> str:
     """CSV, one row per sequence, of what makes a sequence hard, from its groundtruth.csv: the
     share of absent frames, the visible box's median width, height and area (present frames),
-    the target's image speed (px/frame, median and max) and the share of frames with each
-    attribute flag (percent of all frames)."""
+    the target's image speed (px/frame, median and max) and the share of present frames with
+    each attribute flag (``<A>_pct_present``: percent of the frames with the target in view, the
+    frames the leaderboard scores attribute A on; an absent frame's flags are not counted)."""
     import numpy as np
 
     from hsuav.dataset import Dataset
@@ -302,7 +305,10 @@ def sequence_summary(dataset: Path) -> str:
 
         row = [sid, str(bg.get(sid, "")), str(len(g)), f"{100 * (~present).mean():.1f}"]
         row += [med(w), med(h), med(w * h), med(speed), f"{speed.max():.1f}" if len(speed) else ""]
-        row += [f"{100 * (g[a].to_numpy() != 0).mean():.1f}" for a in ATTRIBUTE_COLUMNS]
+        row += [
+            f"{100 * (g[a].to_numpy()[present] != 0).mean():.1f}" if present.any() else ""
+            for a in ATTRIBUTE_COLUMNS
+        ]
         lines.append(",".join(row))
     return "\n".join(lines) + "\n"
 

@@ -182,3 +182,23 @@ def test_reproduce_resumes_and_refuses_another_dataset_or_other_parameters(demo,
     assert "unknown tracker(s) nope" in refused(TINY, "--out", other, "--trackers", "nope")
     line = refused(TINY, "--out", other / "dataset", "--trackers", "csk")
     assert "holds a dataset itself" in line
+
+
+def test_the_sequence_summary_counts_attributes_on_present_frames_only(rendered_demo):
+    """sequences.csv's attribute shares use the frames the leaderboard scores an attribute on
+    (target present), not all frames; absent_pct holds the absent frames' share."""
+    import io
+
+    import pandas as pd
+
+    from hsuav.dataset import Dataset
+
+    table = pd.read_csv(io.StringIO(R.sequence_summary(rendered_demo)))
+    ds = Dataset(rendered_demo)
+    for _, row in table.iterrows():
+        g = ds.sequence(row["sequence"]).groundtruth
+        present = g["absent"].to_numpy() == 0
+        assert row["absent_pct"] == pytest.approx(100 * (~present).mean(), abs=0.05)
+        for a in R.ATTRIBUTE_COLUMNS:
+            want = 100 * (g[a].to_numpy()[present] != 0).mean()
+            assert row[f"{a}_pct_present"] == pytest.approx(want, abs=0.05), (row["sequence"], a)
