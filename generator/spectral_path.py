@@ -265,6 +265,8 @@ def _integrator_class(mi):
                 active_next = active & si.is_valid() & (depth + 1 < self.max_depth)
                 bsdf = si.bsdf(ray)
                 if depth + 1 == self.max_depth:
+                    if scene.environment() is not None:
+                        break  # every path is valid (the stock rule): nothing left to decide
                     # the stock integrator samples the BSDF at the last vertex too, and only
                     # its lobe decides `valid` (a path ending after a null lobe is not valid)
                     hero, _ = bsdf.sample(ctx, si, sampler.next_1d(), sampler.next_2d(), active)
