@@ -12,10 +12,11 @@ k+1 renders (numpy and zarr release the GIL; Mitsuba leaves the cores partly idl
 kernels); a single worker keeps frames, and so the noise stream, in order.
 
 Exposure: the auto-exposure loop (hsuav.generator.camera.exposure) meters a preview of the
-first frame (its cube film rendered at the configured exposure, same seed) before anything is
-recorded, and, in ``frame`` mode, each rendered frame for the next one, before the next one
-renders: every frame is rendered knowing the exposure it is recorded with, which sets how its
-rotor discs and strobes look (World.set_exposure; hsuav.generator.uav). Each frame's exposure
+first frame (its cube film rendered at the configured exposure, same seed, at a quarter of the
+samples: PREVIEW_DIVISOR) before anything is recorded, and, in ``frame`` mode, each rendered
+frame for the next one, before the next one renders: every frame is rendered knowing the
+exposure it is recorded with, which sets how its rotor discs and strobes look
+(World.set_exposure; hsuav.generator.uav). Each frame's exposure
 and the fraction of its raw mosaic values that clipped go to meta.json `exposure`.
 """
 
@@ -35,6 +36,7 @@ from hsuav.generator.camera.exposure import AutoExposure, saturated_fraction
 from hsuav.generator.camera.recording import CameraRecorder
 from hsuav.generator.frame_render import measure_noise, noise_record, render_frame
 from hsuav.generator.frame_truth import frame_row
+from hsuav.generator.render import HONOURED
 from hsuav.generator.specs import OutputSpec
 
 
@@ -69,11 +71,12 @@ def _union_box(boxes: list[Box | None]) -> Box | None:
     )
 
 
-def _union_silhouette(world, times: list[float]) -> int:
-    """Pixels covered by the target over the exposure (union of sub-frame silhouettes)."""
+def _union_silhouette(world, k: int, times: list[float]) -> int:
+    """Pixels covered by the target over frame k's exposure (union of sub-frame silhouettes,
+    of the target as ground truth counts it: World.truth_mesh)."""
     masks = []
     for t in times:
-        v, f = world.target_mesh(t)
+        v, f = world.truth_mesh(t, k)
         masks.append(world.projector(t).silhouette_mask(v, f))
     if len(masks) == 1:
         return int(masks[0][0].sum())
@@ -85,6 +88,35 @@ def _union_silhouette(world, times: list[float]) -> int:
     for m, mx, my in masks:
         canvas[my - y0 : my - y0 + m.shape[0], mx - x0 : mx - x0 + m.shape[1]] |= m
     return int(canvas.sum())
+
+
+PREVIEW_DIVISOR = 4
+"""The auto-exposure preview of frame 0 renders the cube at 1 / PREVIEW_DIVISOR of each pass's
+count, always as a plain render (no clean background): the meter bins the film 2x2 and
+median-filters it 3x3 (hsuav.generator.camera.exposure), so it tolerates the extra noise."""
+
+
+def _preview_count(sampler: str, n: int) -> int:
+    """The largest count <= n / PREVIEW_DIVISOR that `sampler` honours (n itself if none)."""
+    m = n // PREVIEW_DIVISOR
+    while m >= 1 and not HONOURED[sampler](m):
+        m -= 1
+    return m if m >= 1 else n
+
+
+def preview_cube(world, times: list[float], seed: int) -> np.ndarray:
+    """Frame 0's cube film at the preview's sample counts (PREVIEW_DIVISOR), same seed."""
+    r = world.renderer
+    q = r.quality
+    fewer = {
+        f: _preview_count(q.sampler, getattr(q, f)) if getattr(q, f) else 0
+        for f in ("cube_sun_spp", "cube_sky_spp")
+    }
+    r.quality = q.model_copy(update=fewer)
+    try:
+        return render_frame(world, 0, times, seed, ("cube",), 0, still=False)["cube"][0]
+    finally:
+        r.quality = q
 
 
 def render_world(
@@ -199,15 +231,15 @@ def render_world(
             mode = "still" if k in world.still_keys else "moving"
             masks, boxes, dboxes = [], [], []
 
-            def truth(t: float, masks=masks, boxes=boxes, dboxes=dboxes) -> None:
-                masks.append(r.render_mask())
-                v, _ = world.target_mesh(t)
+            def truth(t: float, k=k, masks=masks, boxes=boxes, dboxes=dboxes) -> None:
+                masks.append(world.truth_mask(t, k))
+                v, _ = world.truth_mesh(t, k)
                 boxes.append(world.projector(t).amodal_box(v))
                 dboxes.append(world.distractor_boxes(t))
 
             if k == 0 and ae.mode != "fixed":
                 # the AE settles on a preview of frame 0 (cube only) at the configured exposure
-                ae.start(render_frame(world, 0, times, seed, ("cube",), 0)["cube"][0] * e_per_s)
+                ae.start(preview_cube(world, times, seed) * e_per_s)
             if k > 0 or ae.mode != "fixed":
                 # rotor discs and strobes look as the exposure the camera uses lets them look
                 world.set_exposure(k, exposure_gain(k)[0])
@@ -226,7 +258,7 @@ def render_world(
             )
             mask = np.logical_or.reduce(masks)
             amodal = _union_box(boxes)
-            silhouette = _union_silhouette(world, times)
+            silhouette = _union_silhouette(world, k, times)
             t_mid = world.frame_time(k)
             range_m = float(
                 np.linalg.norm(world.target.traj.position(t_mid) - world.pointing.cam_pos)

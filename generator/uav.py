@@ -30,7 +30,18 @@ frequencies of hover recordings, blog.manuel-aka-mdk.net/?p=2993; 8-12 in rotors
 Sirohi, AIAA J. 56(7), 2018): drawn as 60-80 m/s (hover to manoeuvre); small electric fixed
 wings cruise faster (assumed 90-140 m/s tip speed). Chord ratio c/R 0.10-0.20 (small
 propellers at 0.75 R, Brandt & Selig, AIAA 2011-1255), 2 blades (3 on a fifth of multirotors).
-The target's ground truth counts the whole disc (its geometry), whatever its opacity.
+Shadows and see-through faces: Mitsuba's shadow rays (scene.ray_test, in the stock `path`
+integrator and in hsuav.generator.spectral_path) ignore the mask's opacity, so a disc face
+shadows as a solid one. Faces below DROP_OPACITY in a (sub-)frame are collapsed to degenerate
+triangles (:func:`drop_faces`, World.apply), so they neither show nor shadow; a partial face
+keeps an opaque shadow, which misses its transmission 1 - opacity of the direct sun: in a
+15 ms motion-blur frame every face is near the solidity sigma (0.06-0.19), so the arms and
+motors below the disc get no direct sun instead of 81-94 % of it; at the 0.02-0.8 ms
+exposures of sharp frames most faces are 0 (dropped) or opaque over most of the exposure,
+and only the smeared blade edges shadow too much.
+Ground truth: a disc face counts as target where its opacity over the frame's exposure is at
+least TRUTH_OPACITY (0.5); fainter faces are dropped from the target's mask, box and silhouette
+(World.truth_mask, World.truth_mesh), and the pixel is whatever lies behind them.
 
 Position lights (hsuav.generator.position_lights): red (left) and green (right) navigation
 LEDs under the motors or at the wing tips, and a white or infrared anti-collision strobe under
@@ -135,13 +146,15 @@ class Rotor:
 
     def disc(self, segments: int = ROTOR_SEGMENTS) -> trimesh.Trimesh:
         """The flat disc: a fan of `segments` triangles, face j spanning angles
-        [2 pi j / segments, 2 pi (j + 1) / segments]."""
+        [2 pi j / segments, 2 pi (j + 1) / segments]. Every face has its own three vertices
+        (centre, rim j, rim j + 1: vertices 3 j .. 3 j + 2), so one face can be collapsed onto
+        the centre without touching its neighbours (:func:`drop_faces`)."""
         e1, e2 = self.basis()
-        ang = 2.0 * math.pi * np.arange(segments) / segments
+        ang = 2.0 * math.pi * np.arange(segments + 1) / segments
         rim = self.centre + self.radius_m * (np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2)
-        verts = np.vstack([self.centre, rim])
-        j = np.arange(segments)
-        faces = np.stack([np.zeros(segments, int), 1 + j, 1 + (j + 1) % segments], axis=1)
+        centre = np.broadcast_to(self.centre, (segments, 3))
+        verts = np.stack([centre, rim[:-1], rim[1:]], axis=1).reshape(-1, 3)
+        faces = np.arange(3 * segments).reshape(segments, 3)
         return trimesh.Trimesh(verts, faces, process=False)
 
     def opacity(self, t0: float, t1: float, segments: int = ROTOR_SEGMENTS) -> np.ndarray:
@@ -199,6 +212,27 @@ class Part:
 def disc_opacity(part: Part, t0: float, t1: float) -> np.ndarray:
     """(F,) float32 face opacities of a rotor-disc part over the exposure [t0, t1] s."""
     return np.concatenate([r.opacity(t0, t1) for r in part.rotors]).astype(np.float32)
+
+
+DROP_OPACITY = 1e-4
+"""Disc faces with a (sub-)frame opacity below this are see-through: they leave the geometry
+(:func:`drop_faces`), so no camera, shadow or mask ray meets them. A kept face's mask passes
+a fraction 1 - opacity of the camera rays, but its shadow is opaque (Mitsuba's shadow rays,
+scene.ray_test, ignore a mask's opacity)."""
+TRUTH_OPACITY = 0.5
+"""Ground truth: a disc face counts as target where its opacity over the frame's exposure is at
+least this (the blades cover it at least half the time); below, the pixel is what lies behind."""
+
+
+def drop_faces(part: Part, vertices: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """`vertices` (N, 3) of a rotor-disc part (any frame) with each face not in `keep` (F,)
+    collapsed onto its first vertex, the motor centre: a degenerate triangle (zero area) that
+    no ray intersects. The faces own their vertices (Rotor.disc), so kept faces are intact."""
+    out = np.array(vertices, dtype=float, copy=True)
+    gone = part.faces[~np.asarray(keep, bool)]
+    out[gone[:, 1]] = out[gone[:, 0]]
+    out[gone[:, 2]] = out[gone[:, 0]]
+    return out
 
 
 LIGHT_MATERIAL = "abs_white"  # the LED's diffuser lens

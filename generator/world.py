@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hsuav.generator import disc_truth, plan_mitsuba, uav
 from hsuav.generator import material_library as lib
-from hsuav.generator import plan_mitsuba, uav
 from hsuav.generator.plan import MIN_STILL, Mover, ScenePlan
 from hsuav.generator.render import CameraPose, Lights, RenderQuality, SceneRenderer
 from hsuav.generator.sky import sky_backdrop
@@ -74,9 +74,9 @@ class World(ScenePlan):
     def exposure_s(self, k: int) -> float:
         """Frame k's exposure time, s: a motion-blur frame's blur exposure, else the one set
         by set_exposure (default: the configured exposure times the exposure-step factor)."""
-        if self.subframes[k] > 1:
-            return float(self.blur_exposure[k])
-        return self._exposure.get(k, self.cam.config.exposure_s * float(self.exposure_factor[k]))
+        if self.subframes[k] > 1 or k not in self._exposure:
+            return disc_truth.planned_exposure_s(self, k)
+        return self._exposure[k]
 
     def apply(self, t: float, k: int) -> None:
         """Move everything to time t (within frame k) and commit. Rotor discs and position
@@ -86,17 +86,63 @@ class World(ScenePlan):
         half = self.exposure_s(k) / (2 * int(self.subframes[k]))
         for mover in (self.target, *self.distractors):
             for name, part, verts in zip(mover.names, mover.parts, mover.vertices(t)):
-                r.set_vertices(name, verts)
                 if part.rotors:
-                    values = self.mi.Float(uav.disc_opacity(part, t - half, t + half))
+                    opacity = uav.disc_opacity(part, t - half, t + half)
+                    # see-through faces leave the geometry: shadow rays ignore the mask
+                    verts = uav.drop_faces(part, verts, opacity >= uav.DROP_OPACITY)
+                    values = self.mi.Float(opacity)
                     for params in r.params.values():
                         params[f"{name}.{lib.PROPELLER_OPACITY_ATTRIBUTE}"] = values
+                r.set_vertices(name, verts)
                 if part.light is not None and part.light.period_s is not None:
                     self._set_led(name, part.light.on_fraction(t - half, t + half))
         origin, target, up = self.pointing.look_at(t)
         r.set_camera(origin, target, up)
         r.set_sun_scale(float(self.sun_factor[k]))
         r.commit()
+
+    def frame_opacity(self, part: uav.Part, k: int) -> np.ndarray:
+        """(F,) a rotor-disc part's face opacities over frame k's whole exposure."""
+        return disc_truth.frame_opacity(part, self.frame_time(k), self.exposure_s(k))
+
+    def _truth_vertices(
+        self, mover: Mover, t: float, k: int, threshold: float = uav.TRUTH_OPACITY
+    ) -> list[np.ndarray]:
+        t_mid, exposure_s = self.frame_time(k), self.exposure_s(k)
+        return disc_truth.truth_vertices(mover, t, t_mid, exposure_s, threshold)
+
+    def truth_mesh(self, t: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The target's mesh at t (within frame k) as ground truth counts it: target_mesh
+        without the disc faces below uav.TRUTH_OPACITY over frame k's exposure (collapsed to
+        their motor centre, which lies inside the target; hsuav.generator.disc_truth)."""
+        return np.concatenate(self._truth_vertices(self.target, t, k)), self._faces
+
+    def truth_mask(self, t: float, k: int, threshold: float = uav.TRUTH_OPACITY) -> np.ndarray:
+        """(H, W) bool target mask at t, after apply(t, k): the renderer's mask rule with every
+        mover's discs as ground truth counts them (truth_mesh), then the discs restored to the
+        rendered geometry. A ray through a dropped face goes on to whatever lies behind.
+        `threshold` 0 counts the whole disc geometry (the planner's rule, plan_visibility)."""
+        discs = [
+            (mover, i, name)
+            for mover in (self.target, *self.distractors)
+            for i, (name, part) in enumerate(zip(mover.names, mover.parts))
+            if part.rotors
+        ]
+        if not discs:
+            return self.renderer.render_mask()
+        r = self.renderer
+        half = self.exposure_s(k) / (2 * int(self.subframes[k]))
+        truth = {id(m): self._truth_vertices(m, t, k, threshold) for m, _, _ in discs}
+        for mover, i, name in discs:
+            r.set_vertices(name, truth[id(mover)][i])
+        r.commit()
+        mask = r.render_mask()
+        for mover, i, name in discs:
+            part = mover.parts[i]
+            keep = uav.disc_opacity(part, t - half, t + half) >= uav.DROP_OPACITY
+            r.set_vertices(name, uav.drop_faces(part, mover.vertices(t)[i], keep))
+        r.commit()
+        return mask
 
     def _set_led(self, name: str, scale: float) -> None:
         """Scale a strobe's emitted radiance (the emitting twin's passes) to `scale`. Off is

@@ -92,7 +92,8 @@ def test_shown_plans_check_only_what_is_taken_and_a_hand_built_plan_keeps_its_fi
 @pytest.mark.render
 def test_plan_visibility_equals_the_rendered_mask():
     """The planner's visible-pixel count is the renderer's mask pass, pixel for pixel, with an
-    occluder on the line of sight and the target partly out of view."""
+    occluder on the line of sight and the target partly out of view (the planner counts the
+    whole disc geometry: threshold 0)."""
     from hsuav.generator import mitsuba_setup
     from hsuav.generator.plan_visibility import TargetVisibility
     from hsuav.generator.render import RenderQuality
@@ -109,7 +110,7 @@ def test_plan_visibility_equals_the_rendered_mask():
         vis = TargetVisibility(w)
         for k in range(plan.frames):
             w.apply(w.frame_time(k), k)
-            rendered = int(w.renderer.render_mask().sum())
+            rendered = int(w.truth_mask(w.frame_time(k), k, threshold=0.0).sum())
             assert vis(k).visible == rendered, (kind, k)
             checked += rendered
     assert checked > 0

@@ -260,9 +260,9 @@ def test_world_with_lights_and_rotors_is_deterministic_and_its_truth_ignores_emi
         times = world.subframe_times(k)
         world.set_exposure(k, 4e-4)
         world.apply(times[0], k)
-        return render_frame(world, k, times, 3, ("cube",), 0)["cube"][
-            0
-        ], world.renderer.render_mask()
+        return render_frame(world, k, times, 3, ("cube",), 0)["cube"][0], world.truth_mask(
+            times[-1], k
+        )
 
     def every_light(rng):
         _, strobe, nav = pl.draw_lights(rng)
@@ -279,16 +279,24 @@ def test_world_with_lights_and_rotors_is_deterministic_and_its_truth_ignores_emi
     leds = [n for n, p in zip(a.target.names, a.target.parts) if p.light is not None]
     for n in leds:
         a._set_led(n, 0.0)
+    t0 = a.subframe_times(0)[-1]
     a.renderer.commit()
-    assert np.array_equal(a.renderer.render_mask(), ma)
+    assert np.array_equal(a.truth_mask(t0, 0), ma)
     for n in leds:
         a._set_led(n, 1.0)
     a.renderer.commit()
-    assert np.array_equal(a.renderer.render_mask(), ma)
-    # the exposure changes the disc, never the mask
+    assert np.array_equal(a.truth_mask(t0, 0), ma)
+    # the exposure changes which disc faces count: at 15 ms every face is near the solidity
+    # (< 0.5), so the discs drop out of the truth and only the rest of the airframe counts;
+    # the truth pass leaves the rendered geometry as apply set it
     a.set_exposure(0, 0.015)
-    a.apply(a.subframe_times(0)[0], 0)
-    assert np.array_equal(a.renderer.render_mask(), ma)
+    a.apply(t0, 0)
+    rendered = a.renderer.render_mask()
+    m15 = a.truth_mask(t0, 0)
+    assert np.array_equal(a.renderer.render_mask(), rendered)
+    assert m15.any() and not (m15 & ~ma).any() and m15.sum() < ma.sum()
+    props = [p for p in a.target.parts if p.rotors]
+    assert all((a.frame_opacity(p, 0) < uav.TRUTH_OPACITY).all() for p in props)
     # the still camera's background scenes hold no position light (nor any part of the UAV)
     from hsuav.generator.render import CameraPose
     from hsuav.generator.static_background import StaticBackground
@@ -302,3 +310,128 @@ def test_world_with_lights_and_rotors_is_deterministic_and_its_truth_ignores_emi
     static = StaticBackground(mi, a.renderer, pose, a.lights, a.shapes, a.moving_names)
     bg_names = {s.id() for sc in static.background.scenes.values() for s in sc.shapes()}
     assert bg_names and not bg_names & set(a.target.names)
+
+
+def _frozen_and_uniform(r: uav.Rotor) -> tuple[np.ndarray, np.ndarray]:
+    """(instant, whole-blade-spacing) face opacities of `r`: frozen blades, a uniform disc."""
+    spacing_s = (2 * math.pi / r.blades) / r.omega
+    return r.opacity(0.0, 0.0), r.opacity(0.0, spacing_s)
+
+
+def test_dropped_faces_are_degenerate_and_kept_faces_are_intact():
+    r = _rotor()
+    disc = r.disc()
+    assert len(disc.vertices) == 3 * uav.ROTOR_SEGMENTS  # every face owns its vertices
+    part = uav.Part("props", np.asarray(disc.vertices), np.asarray(disc.faces), "x", rotors=(r,))
+    instant, _ = _frozen_and_uniform(r)
+    keep = instant >= uav.DROP_OPACITY
+    v = uav.drop_faces(part, part.vertices + [1.0, 2.0, 3.0], keep)
+    tri = v[part.faces]
+    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) / 2
+    full = (part.vertices + [1.0, 2.0, 3.0])[part.faces]
+    assert np.all(area[~keep] == 0.0) and np.allclose(tri[~keep], [1.0, 2.0, 3.0])
+    assert np.array_equal(tri[keep], full[keep]) and np.all(area[keep] > 0)
+    assert 0 < keep.sum() < len(keep)
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("integrator", ["path", "spectral_path"])
+def test_a_see_through_disc_face_casts_no_shadow(integrator):
+    """Sun on a grey ground plane through a disc 3 m above it, the camera looking straight
+    down beside the disc at its shadow. Shadow rays ignore the mask's opacity, so only the
+    faces kept as geometry shade: none when every face is dropped, the kept faces' share of
+    the shadow at a frozen-blade instant (not the whole disc)."""
+    import drjit as dr
+
+    from hsuav.generator import mitsuba_setup
+    from hsuav.generator.camera.spectral_camera import CameraConfig, SpectralCamera
+    from hsuav.generator.meshes import mitsuba_mesh
+    from hsuav.generator.render import CameraPose, Lights, SceneRenderer
+
+    mi = mitsuba_setup.load()
+    sky = _sky()
+    to_sun = -np.asarray(sky.sun_direction)
+    height, radius = 3.0, 0.4
+    centre = to_sun * height / to_sun[2]  # the disc's shadow falls around the origin
+    r = uav.Rotor(centre, np.array([0.0, 0.0, 1.0]), radius, 2, 0.2, 6000.0, 1, 0.0)
+    disc = r.disc()
+    part = uav.Part("disc", np.asarray(disc.vertices), np.asarray(disc.faces), "x", rotors=(r,))
+    cam = SpectralCamera(CameraConfig(width=24, height=24, focal_length_mm=12.0))  # 1.6 m
+    pose = CameraPose((0.0, 0.0, 30.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # not via the disc
+    grey = {"type": "diffuse", "reflectance": {"type": "uniform", "value": 0.5}}
+    ground = {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(5.0), "bsdf": grey}
+    q = _quality(64).model_copy(update={"integrator": integrator})
+
+    def sun_film(keep):
+        shapes = {"ground": ground}
+        if keep is not None:
+            v = uav.drop_faces(part, part.vertices, keep)
+            attrs = {lib.PROPELLER_OPACITY_ATTRIBUTE: np.ones(len(keep), np.float32)}
+            blade = lib.bsdf("propeller_disc")
+            shapes["disc"] = mitsuba_mesh(mi, "disc", v, part.faces, blade, face_attributes=attrs)
+        rr = SceneRenderer(mi, cam, pose, q, Lights(sky), shapes, [])
+        return rr, rr.render_pass("cube", "sun", 5).sum(axis=2)
+
+    rend, bare = sun_film(None)
+    # the ground point each pixel centre sees, and whether the disc lies towards the sun
+    w = h = 24
+    idx = dr.arange(mi.UInt32, w * h)
+    pos = mi.Point2f((mi.Float(idx % w) + 0.5) / w, (mi.Float(idx // w) + 0.5) / h)
+    ray, _ = rend.sensors["sun"]["cube"].sample_ray(0.0, 0.5, pos, mi.Point2f(0.5, 0.5))
+    g = np.array(rend.scene.ray_intersect(ray).p).T.reshape(h, w, 3)
+    q_disc = g + to_sun * (height / to_sun[2])
+    off = np.linalg.norm(q_disc - centre, axis=2)
+    inside, outside = off < 0.9 * radius, off > 1.1 * radius
+    assert inside.sum() >= 20 and outside.sum() >= 20
+    _, solid = sun_film(np.ones(uav.ROTOR_SEGMENTS, bool))
+    assert solid[inside].max() < 0.02 * bare[inside].mean()  # the opaque disc's shadow
+    _, none = sun_film(np.zeros(uav.ROTOR_SEGMENTS, bool))
+    assert none[inside].mean() == pytest.approx(bare[inside].mean(), rel=0.02)
+    instant, _ = _frozen_and_uniform(r)
+    keep = instant >= uav.DROP_OPACITY
+    _, blades = sun_film(keep)
+    shaded = 1.0 - blades[inside].mean() / bare[inside].mean()
+    assert shaded == pytest.approx(keep.mean(), abs=0.08)  # blades shade, the gaps do not
+    assert blades[outside].mean() == pytest.approx(bare[outside].mean(), rel=0.02)
+
+
+@pytest.mark.render
+def test_truth_counts_disc_faces_at_least_half_opaque_over_the_exposure():
+    """The ground-truth rule on a disc seen from below: at a frozen-blade instant the mask is
+    exactly the pixels whose centre ray meets a blade face (opacity >= 0.5); a uniform disc of
+    solidity < 0.5 (an exposure of whole blade spacings) is not target at all."""
+    import drjit as dr
+
+    from hsuav.generator import mitsuba_setup
+    from hsuav.generator.camera.spectral_camera import CameraConfig, SpectralCamera
+    from hsuav.generator.meshes import mitsuba_mesh
+    from hsuav.generator.render import CameraPose, Lights, SceneRenderer
+
+    mi = mitsuba_setup.load()
+    r = uav.Rotor(np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.4, 2, 0.2, 6000.0, 1, 0.0)
+    disc = r.disc()
+    part = uav.Part("disc", np.asarray(disc.vertices), np.asarray(disc.faces), "x", rotors=(r,))
+    cam = SpectralCamera(CameraConfig(width=24, height=24, focal_length_mm=60.0))
+    pose = CameraPose((0.0, 0.0, -3.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+
+    def renderer(keep):
+        v = uav.drop_faces(part, part.vertices, keep)
+        attrs = {lib.PROPELLER_OPACITY_ATTRIBUTE: np.ones(len(keep), np.float32)}
+        shapes = {"disc": mitsuba_mesh(mi, "disc", v, part.faces, lib.bsdf("propeller_disc"),
+                                       face_attributes=attrs)}  # fmt: skip
+        return SceneRenderer(mi, cam, pose, _quality(1), Lights(_sky()), shapes, ["disc"])
+
+    full = renderer(np.ones(uav.ROTOR_SEGMENTS, bool))
+    w = h = 24
+    idx = dr.arange(mi.UInt32, w * h)
+    pos = mi.Point2f((mi.Float(idx % w) + 0.5) / w, (mi.Float(idx // w) + 0.5) / h)
+    ray, _ = full.sensors["sun"]["cube"].sample_ray(0.0, 0.5, pos, mi.Point2f(0.5, 0.5))
+    si = full.scene.ray_intersect(ray)
+    face = np.array(si.prim_index).astype(int).reshape(h, w)
+    on = np.array(si.is_valid()).reshape(h, w)
+    instant, uniform = _frozen_and_uniform(r)
+    truth = renderer(instant >= uav.TRUTH_OPACITY).render_mask()
+    assert np.array_equal(truth, on & (instant[face] >= uav.TRUTH_OPACITY))
+    assert 8 <= truth.sum() < on.sum()
+    assert r.solidity < uav.TRUTH_OPACITY
+    assert not renderer(uniform >= uav.TRUTH_OPACITY).render_mask().any()
