@@ -64,6 +64,11 @@ class PinholeProjector:
         # every face against the pixel centres of its own box, all faces at once: (face,
         # pixel) pairs laid out flat (np.repeat), the edge tests per pair, hits scattered
         tri = uv[np.asarray(faces, dtype=np.int64)]  # (F, 3, 2)
+        # a face of zero projected area covers no centre (the edge tests below would pass every
+        # pixel it touches): edge-on faces, and rotor-disc faces collapsed onto a point
+        # (uav.drop_faces), which no mask ray meets either
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        tri = tri[e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] != 0.0]
         lo = np.maximum(np.floor(tri.min(axis=1) - 0.5).astype(np.int64), [x0, y0])
         hi = np.minimum(np.ceil(tri.max(axis=1) - 0.5).astype(np.int64), [x1 - 1, y1 - 1])
         size = np.maximum(hi - lo + 1, 0)  # (F, 2): columns, rows

@@ -332,6 +332,14 @@ def test_dropped_faces_are_degenerate_and_kept_faces_are_intact():
     assert np.all(area[~keep] == 0.0) and np.allclose(tri[~keep], [1.0, 2.0, 3.0])
     assert np.array_equal(tri[keep], full[keep]) and np.all(area[keep] > 0)
     assert 0 < keep.sum() < len(keep)
+    # the silhouette (visible_fraction's denominator) skips the collapsed faces
+    from hsuav.generator.projection import PinholeProjector
+
+    proj = PinholeProjector((1.0, 2.0, -1.0), (1.0, 2.0, 3.0), (0.0, 1.0, 0.0), 8.0, 64, 64)
+    moved = part.vertices + [1.0, 2.0, 3.0]
+    dropped = proj.silhouette_pixels(v, part.faces)
+    assert dropped == proj.silhouette_pixels(moved, part.faces[keep]) > 0
+    assert dropped < proj.silhouette_pixels(moved, part.faces)
 
 
 @pytest.mark.render
