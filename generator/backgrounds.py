@@ -103,6 +103,143 @@ def _pitch_to_fill(top_m: float, distance_m: float, cam_h: float, vfov: float) -
     return min(mid, cap)
 
 
+TOWN_ROWS = (2, 4)  # rows of town blocks behind the houses
+TOWN_DEPTH_M = (60.0, 900.0)  # a row's distance behind the house line
+TOWN_HEIGHT_M = (8.0, 40.0)
+TOWN_WIDTH_M = (15.0, 50.0)
+TOWN_MATERIALS = ("plaster", "concrete", "red_brick")
+TOWN_STOREY_M, TOWN_BAY_M = (2.8, 3.5), (2.5, 4.0)
+TOWN_WINDOW = (0.35, 0.6)  # window share of a storey's height and of a bay's width
+STREET_TREES = (4, 14)
+"""What stands behind the house row (issue 15 item 1): before, the gaps between the houses and
+the sky above the lower ones were open sky down to the ground's edge, the largest uniform
+region of a building frame (docs/realism.md: the frame whose slope was -1.75 was mostly that
+sky). A town continues behind its first row: TOWN_ROWS rows of blocks 60-900 m behind it,
+8-40 m tall, their fronts with a window grid (storeys, bays and window shares of ordinary
+residential and office blocks), and garden and street trees 25-80 m behind the houses (leaf
+clumps with gaps, as wood's crowns). A modelling choice for an urban view, not measured; all
+of it lies behind the houses, far beyond the UAV's range band."""
+
+
+def _town(
+    half_w: float, d0: float, rng: np.random.Generator
+) -> tuple[dict[str, list[trimesh.Trimesh]], list[trimesh.Trimesh]]:
+    """Town blocks behind a house row at d0 spanning +-half_w (m) across: block volumes by
+    material, and their windows (thin boxes 3 cm before each front)."""
+    blocks: dict[str, list[trimesh.Trimesh]] = {}
+    windows: list[trimesh.Trimesh] = []
+    for _ in range(_ui(rng, TOWN_ROWS)):
+        r = d0 + _u(rng, TOWN_DEPTH_M)
+        span = half_w * r / d0 + 30.0  # the same view angle as the house row, and some more
+        x = -span + float(rng.uniform(0.0, 20.0))
+        while x < span:
+            bw, bh, bd = _u(rng, TOWN_WIDTH_M), _u(rng, TOWN_HEIGHT_M), float(rng.uniform(10, 25))
+            y = r + float(rng.uniform(-10.0, 10.0))
+            blocks.setdefault(str(rng.choice(TOWN_MATERIALS)), []).append(
+                facade._box(x + bw / 2, y + bd / 2, bh / 2, bw, bd, bh)
+            )
+            st, bay = _u(rng, TOWN_STOREY_M), _u(rng, TOWN_BAY_M)
+            fz, fx = _u(rng, TOWN_WINDOW), _u(rng, TOWN_WINDOW)
+            for fl in range(int(bh // st)):
+                for b in range(int(bw // bay)):
+                    windows.append(
+                        facade._box(
+                            x + (b + 0.5) * bw / int(bw // bay),
+                            y - 0.03,
+                            (fl + 0.55) * st,
+                            fx * bay,
+                            0.02,
+                            fz * st,
+                        )
+                    )
+            x += bw + float(rng.uniform(0.0, 15.0))
+    return blocks, windows
+
+
+def _street_trees(
+    half_w: float, d0: float, rng: np.random.Generator
+) -> dict[str, list[trimesh.Trimesh]]:
+    """Garden and street trees 25-80 m behind the house line at d0 (STREET_TREES): trunks
+    (bark) and leaf-clump crowns (leaves, leaves_dark), by material."""
+    unit = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+    out: dict[str, list[trimesh.Trimesh]] = {"bark": [], "leaves": [], "leaves_dark": []}
+    for _ in range(_ui(rng, STREET_TREES)):
+        hgt, cr = float(rng.uniform(8.0, 20.0)), float(rng.uniform(2.5, 5.5))
+        px, py = float(rng.uniform(-half_w, half_w)), d0 + float(rng.uniform(25.0, 80.0))
+        semi = np.array([cr, cr, 0.35 * hgt]) * rng.uniform(0.85, 1.15, 3)
+        crown = str(rng.choice(["leaves", "leaves_dark"]))
+        out[crown] += _leaf_clumps(unit, np.array([px, py, 0.65 * hgt]), semi, rng)
+        trunk = trimesh.creation.cylinder(radius=0.07 * cr, height=0.5 * hgt, sections=8)
+        trunk.apply_translation([px, py, 0.25 * hgt])
+        out["bark"].append(trunk)
+    return {m: v for m, v in out.items() if v}
+
+
+STREET_SETBACK_M = 15.0  # the parking lane's centre before the mean house line (d0)
+CAR_M = ((4.0, 4.9), (1.7, 1.85), (1.4, 1.55))  # length, width, height of a passenger car
+CAR_BAY_M = 6.0  # a parallel-parking bay's length (UK Manual for Streets, 2007: 6 m)
+CAR_OCCUPANCY = (0.4, 0.9)  # share of the bays with a car (a modelling choice)
+CAR_PAINTS = (("abs_white", 0.35), ("black_plastic", 0.19), ("paint_grey", 0.27),
+              ("aluminium_anodised", 0.09), ("paint_red_oxide", 0.1))  # fmt: skip
+"""Car body colours and their shares, after Axalta's Global Automotive Color Popularity Report
+2021 (white 35 %, black 19 %, grey 18 % and silver 9 %, the rest mostly blue and red); grey
+takes blue's share (the library has no blue paint). Passenger-car sizes span the B to D
+segments (e.g. a VW Golf VIII: 4.28 x 1.79 x 1.46 m, maker's data)."""
+BOUNDARIES = (("hedge", 0.35), ("wall", 0.25), ("fence", 0.2), ("open", 0.2))
+BOUNDARY_HEIGHT_M = {"hedge": (0.9, 1.8), "wall": (0.6, 1.2), "fence": (0.9, 1.8)}
+"""Front-garden boundaries between a house and the street (hedge, low brick wall, painted
+fence or none) and their heights: modelling choices for a residential street; they and the
+parked cars hide the houses' feet and break the long ground line, as in a real street view,
+and all stand behind the UAV's range band (at most d0 - 25 m)."""
+
+
+def _street(
+    fronts: list[tuple[float, float, float]], d0: float, rng: np.random.Generator
+) -> dict[str, list[trimesh.Trimesh]]:
+    """Front boundaries of the houses (`fronts`: centre x, width, wall plane y, m) and cars
+    parked along the street at d0 - STREET_SETBACK_M, by material ('glazing' the cabins)."""
+    out: dict[str, list[trimesh.Trimesh]] = {}
+    unit = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+    street = d0 - STREET_SETBACK_M
+    for cx, w, y in fronts:
+        kinds, shares = zip(*BOUNDARIES)
+        kind = str(kinds[int(rng.choice(len(kinds), p=shares))])
+        if kind == "open":
+            continue
+        yb = street + 2.0 + float(rng.uniform(0.0, max(y - street - 3.0, 0.0)))
+        hb = _u(rng, BOUNDARY_HEIGHT_M[kind])
+        if kind == "hedge":  # clipped shrubs: overlapping leaf clumps along the line
+            for xs in np.arange(cx - w / 2 + 0.4, cx + w / 2, 0.7):
+                clump = unit.copy()
+                clump.apply_scale([0.55, 0.45, hb / 2] * rng.uniform(0.85, 1.15, 3))
+                clump.apply_translation([xs, yb, hb / 2])
+                out.setdefault("leaves_dark", []).append(clump)
+        elif kind == "wall":
+            out.setdefault("red_brick", []).append(facade._box(cx, yb, hb / 2, w, 0.23, hb))
+        else:  # pales 9 cm wide, 3 cm gaps, on two rails
+            mat = str(rng.choice(["paint_grey", "abs_white", "bark"]))
+            boxes = out.setdefault(mat, [])
+            for xs in np.arange(cx - w / 2 + 0.05, cx + w / 2, 0.12):
+                boxes.append(facade._box(xs, yb, hb / 2, 0.09, 0.02, hb))
+    lo = min(cx - w / 2 for cx, w, _ in fronts)
+    hi = max(cx + w / 2 for cx, w, _ in fronts)
+    occupancy = _u(rng, CAR_OCCUPANCY)
+    paints, shares = zip(*CAR_PAINTS)
+    for xs in np.arange(lo, hi, CAR_BAY_M):
+        if rng.random() >= occupancy:
+            continue
+        (ln, wd, ht) = (_u(rng, r) for r in CAR_M)
+        xc, yc = xs + CAR_BAY_M / 2 + float(rng.uniform(-0.4, 0.4)), street
+        paint = str(paints[int(rng.choice(len(paints), p=shares))])
+        out.setdefault(paint, []).append(facade._box(xc, yc, 0.2 + 0.3 * ht, ln, wd, 0.6 * ht))
+        cabin = facade._box(xc - 0.05 * ln, yc, 0.2 + 0.8 * ht, 0.55 * ln, 0.9 * wd, 0.4 * ht)
+        out.setdefault("glazing", []).append(cabin)
+        for dx in (-0.33, 0.33):  # the wheels under the body
+            wheel = facade._box(xc + dx * ln, yc - 0.01, 0.3, 0.6, wd + 0.02, 0.6)
+            out.setdefault("tyre", []).append(wheel)
+    return out
+
+
 def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundScene:
     d0 = _u(rng, spec.distance_m)
     n = _ui(rng, spec.houses)
@@ -118,6 +255,11 @@ def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundSc
     # facade clutter draws from a child stream (spawn draws nothing from the layout stream): the
     # houses, roofs and view stay those of the same seed before the clutter (generator/facade.py)
     detail = rng.spawn(1)[0]
+    # gutters, downpipes, the town and trees behind: a second child stream (detail's draws and
+    # the layout stay those of the same seed before them)
+    extra = rng.spawn(1)[0]
+    rainwater: dict[str, list] = {}
+    fronts: list[tuple[float, float, float]] = []
     for i, (w, g) in enumerate(zip(widths, gaps)):
         dep, h = _u(rng, spec.house_depth_m), _u(rng, spec.eaves_height_m)
         y = d0 + float(rng.uniform(-8.0, 8.0))
@@ -170,6 +312,9 @@ def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundSc
                 panes.setdefault(base, []).append(pane)
         for bm, boxes in facade.balconies(openings, h / floors, y, detail).items():
             balconies.setdefault(bm, []).extend(boxes)
+        rm, pipes = facade.rainwater_goods(cx, w, h, y, extra)
+        rainwater.setdefault(rm, []).extend(pipes)
+        fronts.append((cx, w, y))
         x += w + g
     shapes["house_volumes"] = mesh_shape("house_volumes", volumes, Material("concrete"))
     roof_mat = str(rng.choice(spec.roof_materials))
@@ -182,6 +327,25 @@ def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundSc
     shapes["sills"] = mesh_shape("sills", sills, Material("concrete"))
     for bm, boxes in sorted(balconies.items()):
         shapes[f"balconies_{bm}"] = mesh_shape(f"balconies_{bm}", boxes, Material(bm))
+    for rm, boxes in sorted(rainwater.items()):
+        shapes[f"rainwater_{rm}"] = mesh_shape(f"rainwater_{rm}", boxes, Material(rm))
+    half_row = 0.5 * (sum(widths) + sum(gaps))
+    blocks, town_windows = _town(half_row, d0, extra)
+    for tm, boxes in sorted(blocks.items()):
+        shapes[f"town_{tm}"] = mesh_shape(f"town_{tm}", boxes, Material(tm))
+    if town_windows:
+        shapes["town_windows"] = mesh_shape(
+            "town_windows", town_windows, Material("reflective_glazing", 0.15)
+        )
+    for sm, boxes in sorted(_street(fronts, d0, extra).items()):
+        if sm == "glazing":
+            material = Material("reflective_glazing", 0.1, base="interior_black")
+        else:
+            material = Material("black_plastic" if sm == "tyre" else sm)
+        shapes[f"street_{sm}"] = mesh_shape(f"street_{sm}", boxes, material, sm == "leaves_dark")
+    trees = _street_trees(half_row, d0, extra)
+    for tm, meshes in sorted(trees.items()):
+        shapes[f"trees_{tm}"] = mesh_shape(f"trees_{tm}", meshes, Material(tm), tm != "bark")
     lo, hi = spec.uav_range_m
     groups = {
         "facade": [k for k in shapes if k.startswith("facade_")],
@@ -189,6 +353,10 @@ def building(spec: BuildingSpec, rng, vfov: float, cam_h: float) -> BackgroundSc
         "window": [k for k in shapes if k.startswith("windows")],
         "window_frame": [k for k in shapes if k.startswith("window_frames_")] + ["sills"],
         "balcony": [k for k in shapes if k.startswith("balconies_")],
+        "rainwater": [k for k in shapes if k.startswith("rainwater_")],
+        "town": [k for k in shapes if k.startswith("town_")],
+        "trees": [k for k in shapes if k.startswith("trees_")],
+        "street": [k for k in shapes if k.startswith("street_")],
     }
     pitch0 = _pitch_to_fill(top * 0.8, d0, cam_h, vfov)
     return _finish(shapes, rng, spec, cam_h, pitch0, (lo, min(hi, d0 - 25.0)), groups)

@@ -74,6 +74,10 @@ RAIL_M = 1.0  # railing height above the slab
 BALUSTER_M, BALUSTER_STEP_M = 0.02, 0.11
 PARAPET_MATERIALS = ("concrete", "plaster", "paint_grey")
 RAIL_MATERIALS = ("aluminium_anodised", "paint_grey", "abs_white")
+GUTTER_M = (0.1, 0.15)  # eaves gutter width (BS EN 607 / BS EN 612 nominal sizes 100-150 mm)
+DOWNPIPE_M = (0.068, 0.1)  # downpipe diameter (BS EN 12200-1 PVC-U: 68 mm; metal up to 100 mm)
+DOWNPIPE_SPACING_M = 12.0  # at most this much eaves length per downpipe (modelling choice)
+RAINWATER_MATERIALS = ("abs_white", "paint_grey", "black_plastic")
 
 
 @dataclass(frozen=True)
@@ -192,6 +196,30 @@ def balconies(
         for xb in np.arange(win.x - bw / 2 + 0.05, win.x + bw / 2 - 0.04, BALUSTER_STEP_M):
             rails.append(_box(xb, front + 0.025, zr, BALUSTER_M, BALUSTER_M, RAIL_M))
     return {k: v for k, v in out.items() if v}
+
+
+def rainwater_goods(
+    cx: float, width_m: float, height_m: float, y: float, rng: np.random.Generator
+) -> tuple[str, list[trimesh.Trimesh]]:
+    """The eaves gutter and downpipes of one house front (centre x `cx`, wall plane y facing -y,
+    eaves at `height_m`): a gutter along the whole eaves, and a downpipe from it to the ground
+    at one or both ends (more on long fronts, DOWNPIPE_SPACING_M), standing 4 cm off the wall
+    (pipe clips). Returns their material (one per house: PVC-U white/black or painted metal)
+    and boxes. Fine vertical and horizontal lines at every house, as every pitched-roof house
+    has them (roof drainage, BS EN 12056-3)."""
+    mat = str(rng.choice(RAINWATER_MATERIALS))
+    gw, d = float(rng.uniform(*GUTTER_M)), float(rng.uniform(*DOWNPIPE_M))
+    boxes = [_box(cx, y - 0.02 - gw / 2, height_m - gw / 3, width_m + 0.1, gw, gw * 0.75)]
+    n = max(int(math.ceil(width_m / DOWNPIPE_SPACING_M)), 1)
+    if n == 1 and rng.random() < 0.5:
+        ends = [float(rng.choice([-1.0, 1.0]))]
+    else:
+        ends = list(np.linspace(-1.0, 1.0, max(n, 2)))
+    inset = float(rng.uniform(0.15, 0.6))
+    for e in ends:
+        xs = cx + e * (width_m / 2 - inset)
+        boxes.append(_box(xs, y - 0.04 - d / 2, height_m / 2, d, d, height_m))
+    return mat, boxes
 
 
 def window_parts(

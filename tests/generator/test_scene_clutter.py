@@ -125,3 +125,64 @@ def test_sky_horizon_is_seen_by_low_looks_only(pitch_deg, seen):
     assert np.hypot(v[:, 0], v[:, 1]).min() > 250.0  # beyond every UAV range of sky.yaml
     top = np.arctan2(v[:, 2] - cam_h, np.hypot(v[:, 0], v[:, 1])).max()
     assert (top > bg.pitch0 - vfov / 2) == seen  # the view's lower edge
+
+
+STREET_PARTS = ("street_", "town_", "trees_", "rainwater_")
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_street_town_and_rainwater_goods_stand_behind_the_uav_band(seed):
+    bg = _plan("building", seed).bg
+    new = {k: s for k, s in bg.shapes.items() if k.startswith(STREET_PARTS)}
+    assert {k.split("_")[0] for k in new} >= {"street", "town", "trees", "rainwater"}
+    for name, s in new.items():  # ground truth stays exact: nothing new inside the UAV's band
+        assert np.hypot(s.vertices[:, 0], s.vertices[:, 1]).min() > bg.range_m[1], name
+    town = np.concatenate([s.vertices for k, s in new.items() if k.startswith("town_")])
+    assert town[:, 1].min() > bg.shapes["house_volumes"].vertices[:, 1].max() + 20.0  # behind
+
+
+def test_new_street_parts_draw_nothing_from_the_layout_or_facade_streams(monkeypatch):
+    keep = ("house_volumes", "roofs", "windows", "sills", "balconies_concrete", "ground")
+    full = _plan("building", 3).bg.shapes
+    again = _plan("building", 3).bg.shapes  # seeded: the same parts again
+    assert all(np.array_equal(again[k].vertices, full[k].vertices)
+               for k in full if k.startswith(STREET_PARTS))  # fmt: skip
+    monkeypatch.setattr(B, "_street", lambda *a: {})
+    monkeypatch.setattr(B, "_town", lambda *a: ({}, []))
+    monkeypatch.setattr(B, "_street_trees", lambda *a: {})
+    bare = _plan("building", 3).bg.shapes
+    assert not any(k.startswith(("street_", "town_", "trees_")) for k in bare)
+    for k in keep:
+        if k in full and hasattr(full[k], "vertices"):
+            assert np.array_equal(full[k].vertices, bare[k].vertices), k
+    for k in (k for k in full if k.startswith("facade_")):  # the facades' weight maps too
+        assert np.array_equal(full[k].material.weight, bare[k].material.weight), k
+
+
+def test_parked_cars_fill_bays_without_overlap_and_stand_on_the_ground():
+    assert math.isclose(sum(s for _, s in B.CAR_PAINTS), 1.0)
+    fronts = [(-20.0 + 12.0 * i, 11.0, 300.0 + (-1) ** i * 6.0) for i in range(4)]
+    parts = B._street(fronts, 300.0, np.random.default_rng(1))
+    tyres = trimesh.util.concatenate(parts["tyre"])
+    assert math.isclose(tyres.bounds[0, 2], 0.0, abs_tol=1e-9)  # wheels on the ground
+    bodies = [m for k, v in parts.items() if k in dict(B.CAR_PAINTS) for m in v
+              if m.extents[0] > 3.0]  # fmt: skip
+    xs = np.array(sorted((b.bounds[0, 0], b.bounds[1, 0]) for b in bodies))
+    assert len(bodies) >= 3 and (xs[1:, 0] > xs[:-1, 1]).all()  # one car per bay, no overlap
+    ys = np.array([b.centroid[1] for b in bodies])
+    assert np.allclose(ys, 300.0 - B.STREET_SETBACK_M)
+    # every boundary stands between its house's wall and the street
+    for m in parts.get("red_brick", []) + parts.get("leaves_dark", []):
+        assert 300.0 - B.STREET_SETBACK_M < m.centroid[1] < 306.0
+
+
+def test_rainwater_goods_run_from_the_eaves_to_the_ground():
+    mat, boxes = facade.rainwater_goods(0.0, 20.0, 9.0, 300.0, np.random.default_rng(4))
+    assert mat in facade.RAINWATER_MATERIALS
+    gutter, *pipes = boxes
+    assert gutter.extents[0] > 20.0 and math.isclose(gutter.bounds[1, 2], 9.0, rel_tol=0.03)
+    assert len(pipes) >= 2  # 20 m of eaves: a downpipe at each end (DOWNPIPE_SPACING_M)
+    for p in pipes:
+        lo, hi = facade.DOWNPIPE_M
+        assert lo <= p.extents[0] <= hi and math.isclose(p.extents[2], 9.0)
+        assert p.bounds[0, 2] == pytest.approx(0.0) and p.bounds[1, 1] < 300.0  # off the wall
