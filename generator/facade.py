@@ -33,6 +33,11 @@ carry structure at every scale down to centimetres; what is modelled here, and w
   parapet or a bar railing of 2 cm balusters every 11 cm (the 100 mm sphere rule of building
   codes, e.g. UK Approved Document K); the slabs shade the wall and windows below them in the
   sun pass.
+* **Rainwater goods** (every house, session 6): an eaves gutter of 100-150 mm (BS EN 607 /
+  BS EN 612 nominal sizes) and downpipes of 68-100 mm (BS EN 12200-1 PVC-U; metal pipes up to
+  100 mm) 4 cm off the wall, one per DOWNPIPE_SPACING_M of eaves and at least one: fine
+  vertical and horizontal lines on every front (the street, parked cars and the town behind
+  the houses are in generator/backgrounds.py).
 
 Weight maps: row 0 is the bottom of the facade (Mitsuba's rectangle UV v runs up the wall, as
 the mixed bitmap reads it), column 0 its left end seen from the camera.
