@@ -284,7 +284,9 @@ def render_world(
         record = noise_record(r.quality, measured, counts)
         mc_cov = record.pop("mc_cov_dn2")
         writer.meta["render"].update(record)
-        writer.meta["exposure"] = ae.meta()
+        writer.meta["exposure"] = ae.meta() | {
+            "preview_spp_divisor": PREVIEW_DIVISOR if ae.mode != "fixed" else None
+        }
         if noise["n"]:
             # sensor noise (noisy minus noise-free, pooled over the sequence) plus the
             # rendering noise that remains in every frame (measured, frame-weighted)

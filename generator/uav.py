@@ -239,9 +239,12 @@ LIGHT_MATERIAL = "abs_white"  # the LED's diffuser lens
 
 
 def describe(parts: list[Part]) -> dict:
-    """meta.json's account of a unit's rotors and position lights."""
+    """meta.json's account of a unit's rotors and position lights, and the disc-face rules
+    (see-through below DROP_OPACITY, target from TRUTH_OPACITY over the frame's exposure)."""
     rotors = [r for p in parts for r in p.rotors]
     return {
+        "disc_drop_opacity": DROP_OPACITY,
+        "disc_truth_opacity": TRUTH_OPACITY,
         "rotors": [
             {"blades": r.blades, "solidity": round(r.solidity, 4), "rpm": round(r.rpm, 1),
              "radius_m": round(r.radius_m, 4), "direction": r.direction}
