@@ -37,10 +37,15 @@ def main() -> None:
     ap.add_argument("--label", default="after", help="picture name label (before, after)")
     ap.add_argument("--pictures-only", action="store_true", help="only write the pictures")
     args = ap.parse_args()
-    if args.pictures is not None:
-        write_pictures(args.out / "dataset", args.pictures, args.label)
-        if args.pictures_only:
-            return
+    import hsuav.generator
+
+    # an editable install maps hsuav.generator to its own checkout whatever PYTHONPATH says
+    # (a `git archive` on PYTHONPATH without the package layout renders the working tree's
+    # code): say which code renders
+    print(f"generator code: {Path(hsuav.generator.__file__).parent}", flush=True)
+    if args.pictures_only:
+        write_pictures(args.out / "dataset", args.pictures or args.out / "pictures", args.label)
+        return
     from hsuav.eval import realism as rl
     from hsuav.generator.generate import generate
 
@@ -69,6 +74,8 @@ def main() -> None:
     print(f"report: {measure_s:.1f} s, {1e3 * measure_s / max(frames, 1):.0f} ms per frame")
     if args.json is not None:
         args.json.write_text(json.dumps(report.to_json(), indent=1, allow_nan=False))
+    if args.pictures is not None:
+        write_pictures(dataset, args.pictures, args.label)
 
 
 def _stretch(img: np.ndarray) -> np.ndarray:
