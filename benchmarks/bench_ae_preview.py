@@ -9,7 +9,9 @@ each takes (issue 15 review item 3).
 Per background and seed: the noise-check world (frame_render.noise_world), its frame-0 cube
 film both ways (same seed), the AE's ideal exposure from each (AutoExposure in `frame` mode,
 the camera's electronics as a sequence builds them), their ratio quarter / full, and the
-render seconds of each (each timed after one untimed warm-up draw, so compiles are excluded).
+render seconds of each (each timed after one untimed warm-up draw, so compiles are excluded),
+and, for scale, the ratio of a full-count preview with the next seed to the full one (the
+spread the full preview itself has). Frames the AE clips at its maximum give ratio 1.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ import numpy as np
 BGS = ("building", "tile", "glass", "sky", "wood")
 
 
-def measure(world) -> tuple[tuple[float, float], tuple[float, float]]:
-    """((exposure s, seconds) of the full-count preview, the same of the quarter-count one)."""
+def measure(world) -> tuple[tuple[float, float], ...]:
+    """(exposure s, seconds) of the full-count preview, of the quarter-count one, and of a
+    full-count one with the next seed (the full preview's own MC spread)."""
     from hsuav.generator.camera.exposure import AutoExposure
     from hsuav.generator.camera.recording import CameraRecorder
     from hsuav.generator.frame_render import render_frame
@@ -43,6 +46,7 @@ def measure(world) -> tuple[tuple[float, float], tuple[float, float]]:
     ways = (
         lambda: render_frame(world, 0, times, s, ("cube",), 0)["cube"][0],
         lambda: preview_cube(world, times, s),
+        lambda: render_frame(world, 0, times, s + 1, ("cube",), 0)["cube"][0],
     )
     out = []
     for fn in ways:
@@ -50,7 +54,7 @@ def measure(world) -> tuple[tuple[float, float], tuple[float, float]]:
         t0 = time.perf_counter()
         film = fn()
         out.append((ae._ideal(film * e_per_s), time.perf_counter() - t0))
-    return out[0], out[1]
+    return out[0], out[1], out[2]
 
 
 def main() -> None:
@@ -74,17 +78,18 @@ def main() -> None:
         dr.set_thread_count(args.threads)
     q = RenderQuality.preset(args.preset)
     print(f"{'background':<10} {'seed':>4} {'full ms':>9} {'quarter ms':>10} {'ratio':>7} "
-          f"{'full s':>7} {'quarter s':>9}")  # fmt: skip
-    ratios, t_full, t_quarter = [], 0.0, 0.0
+          f"{'seed+1':>7} {'full s':>7} {'quarter s':>9}")  # fmt: skip
+    ratios, spread, t_full, t_quarter = [], [], 0.0, 0.0
     for bg in args.backgrounds.split(","):
         for seed in range(7, 7 + args.seeds):
             world = noise_world(mi, bg, q, w, h, seed)
-            (xf, tf), (xq, tq) = measure(world)
+            (xf, tf), (xq, tq), (xs, _) = measure(world)
+            spread.append(xs / xf)
             ratios.append(xq / xf)
             t_full += tf
             t_quarter += tq
             print(f"{bg:<10} {seed:>4} {xf * 1e3:>9.4f} {xq * 1e3:>10.4f} {xq / xf:>7.4f} "
-                  f"{tf:>7.2f} {tq:>9.2f}")  # fmt: skip
+                  f"{xs / xf:>7.4f} {tf:>7.2f} {tq:>9.2f}")  # fmt: skip
     r = np.abs(np.log(ratios))
     print(
         f"exposure quarter / full: max |log ratio| {r.max():.4f} (x{np.exp(r.max()):.4f}), "
