@@ -46,7 +46,12 @@ from hsuav.identity import IdentityError
 # building balconies and room cavities, curtain-wall pane interiors and spandrels, wood
 # understorey, the sky view's town horizon; blurred control-variate frames render each sub-frame
 # at RenderQuality.subframe_spp from the sharp count (default/high only).
-OUTPUT_VERSION = 4
+# 5, session 6: rotor-disc faces below 1e-4 opacity leave the geometry each sub-frame (no solid
+# disc shadows) and ground truth counts a disc face only where it is >= 0.5 opaque over the
+# frame's exposure; the AE preview renders at a quarter of the samples; background sub-streams
+# (clutter, pane interiors, skyline, horizon, understorey) spawn from the layout stream; the
+# building view's street, parked cars, rainwater goods, street trees and town behind the houses.
+OUTPUT_VERSION = 5
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 
 
