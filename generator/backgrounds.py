@@ -182,7 +182,8 @@ CAR_OCCUPANCY = (0.4, 0.9)  # share of the bays with a car (a modelling choice)
 CAR_PAINTS = (("abs_white", 0.35), ("black_plastic", 0.19), ("paint_grey", 0.27),
               ("aluminium_anodised", 0.09), ("paint_red_oxide", 0.1))  # fmt: skip
 """Car body colours and their shares, after Axalta's Global Automotive Color Popularity Report
-2021 (white 35 %, black 19 %, grey 18 %, silver 9 %, blue 7 %, red 5 %, others 7 %): the
+2021 (white 35 %, black 19 %, grey 18 %, silver 9 %, blue 7 %, red 5 %, others 7 %; quoted
+from memory of the report, not re-checked against it here): the
 library has no blue paint, so grey takes blue's share and 2 % of the others, red oxide the
 other 5 %. Passenger-car sizes span the B to D
 segments (e.g. a VW Golf VIII: 4.28 x 1.79 x 1.46 m, maker's data)."""
