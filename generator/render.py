@@ -166,7 +166,9 @@ class RenderQuality(BaseModel):
         frame's still divisor). One rule for every frame kind, stated below.
 
         The independent sampler splits the pass's count (same total spp): averaging m
-        independent renders of n / m samples is one render of n. A stratified sampler does not
+        independent renders of n / m samples is one render of n; with fewer samples than
+        sub-frames each sub-frame renders 1 (m in all: a count of 0 would make Mitsuba render the
+        sensor's own full count in every sub-frame). A stratified sampler does not
         split without loss: each render call is its own randomised point set, and below a floor
         the ldsampler's wavelength strata break down (building 160x88 cube sun pass, MC CV of
         the 729 nm position channel: 2.1 % at 1 x 64 spp, 16 % at 4 x 16, 32 % at 1 x 16,
@@ -177,7 +179,7 @@ class RenderQuality(BaseModel):
         if subframes <= 1:
             return n
         if self.sampler == "independent":
-            return n // subframes
+            return max(n // subframes, 1) if n else 0
         floor = min(n, STRATA_FLOOR["pan" if sensor == "pan" else "cube"])
         k = n // subframes
         while k > floor and not HONOURED[self.sampler](k):
@@ -486,6 +488,8 @@ class SceneRenderer:
         (motion-blur sub-frames and control-variate frames: RenderQuality.subframe_spp),
         unscaled, float32 (H, W, C)."""
         n = spp if spp is not None else self.quality.passes(kind)[which]
+        if n < 1:  # mi.render(spp=0) silently renders the sensor's own count
+            raise QualityError(f"{kind} {which} pass at {n} spp: a render needs >= 1 sample")
         check_count(self.quality.sampler, n, f"{kind} {which} pass at {n} spp")
         index = self.pass_names().index(which)
         return np.array(

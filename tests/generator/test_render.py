@@ -257,3 +257,18 @@ def test_motion_blur_subframes_keep_the_stratified_samplers_floor():
     assert high.subframe_spp("hires", "sun", 2) == 64  # 128 is not a power of 4: down to 64
     assert high.subframe_spp("pan", "sun", 4) == 16
     assert draft.subframe_spp("cube", "sun", 4) == 2  # independent: 8 / 4, same total
+
+
+def test_an_independent_subframe_renders_at_least_one_sample_and_zero_is_refused():
+    """Fewer samples than sub-frames: each sub-frame renders 1 sample (before: 0, which
+    mi.render takes as 'the sensor's own count', so every sub-frame rendered the full count);
+    a pass asked to render 0 samples is refused."""
+    draft = RenderQuality.preset("draft")
+    one = draft.model_copy(update={"cube_sun_spp": 2, "cube_sky_spp": 1})
+    assert one.subframe_spp("cube", "sun", 4) == 1
+    assert one.subframe_spp("cube", "sky", 4) == 1
+    assert one.subframe_spp("cube", "sun", 2) == 1
+    mi = mitsuba_setup.load()
+    r, _, _ = _shadow_mirror_scene(mi, draft)
+    with pytest.raises(QualityError, match="0 spp"):
+        r.render_pass("cube", "sun", 1, spp=0)
