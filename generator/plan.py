@@ -390,10 +390,6 @@ class ScenePlan:
                     bc = True
         return {"IV": bool(iv), "CM": bool(cm), "BC": bool(bc)}
 
-    def distractor_boxes(self, t: float) -> list:
-        proj = self.projector(t)
-        return [proj.amodal_box(np.concatenate(m.vertices(t))) for m in self.distractors]
-
     def describe(self) -> dict:
         """The resolved choices, for meta.json."""
         return {

@@ -233,9 +233,8 @@ def render_world(
 
             def truth(t: float, k=k, masks=masks, boxes=boxes, dboxes=dboxes) -> None:
                 masks.append(world.truth_mask(t, k))
-                v, _ = world.truth_mesh(t, k)
-                boxes.append(world.projector(t).amodal_box(v))
-                dboxes.append(world.distractor_boxes(t))
+                boxes.append(world.truth_box(t, k))
+                dboxes.append(world.distractor_boxes(t, k))
 
             if k == 0 and ae.mode != "fixed":
                 # the AE settles on a preview of frame 0 (cube only) at the configured exposure

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hsuav.boxes import Box
 from hsuav.generator import disc_truth, plan_mitsuba, uav
 from hsuav.generator import material_library as lib
 from hsuav.generator.plan import MIN_STILL, Mover, ScenePlan
@@ -59,6 +60,7 @@ class World(ScenePlan):
 
         self._exposure: dict[int, float] = {}
         self._led_values: dict[str, np.ndarray] = {}
+        self._rendered: dict[str, np.ndarray] = {}  # each disc's vertices as apply drew them
 
     def set_exposure(self, k: int, exposure_s: float) -> bool:
         """The exposure the camera uses for frame k (auto-exposure, hsuav.generator.sequence);
@@ -90,6 +92,7 @@ class World(ScenePlan):
                     opacity = uav.disc_opacity(part, t - half, t + half)
                     # see-through faces leave the geometry: shadow rays ignore the mask
                     verts = uav.drop_faces(part, verts, opacity >= uav.DROP_OPACITY)
+                    self._rendered[name] = verts  # truth_mask restores this geometry
                     values = self.mi.Float(opacity)
                     for params in r.params.values():
                         params[f"{name}.{lib.PROPELLER_OPACITY_ATTRIBUTE}"] = values
@@ -101,21 +104,33 @@ class World(ScenePlan):
         r.set_sun_scale(float(self.sun_factor[k]))
         r.commit()
 
-    def frame_opacity(self, part: uav.Part, k: int) -> np.ndarray:
-        """(F,) a rotor-disc part's face opacities over frame k's whole exposure."""
-        return disc_truth.frame_opacity(part, self.frame_time(k), self.exposure_s(k))
-
-    def _truth_vertices(
+    def _counted(
         self, mover: Mover, t: float, k: int, threshold: float = uav.TRUTH_OPACITY
-    ) -> list[np.ndarray]:
-        t_mid, exposure_s = self.frame_time(k), self.exposure_s(k)
-        return disc_truth.truth_vertices(mover, t, t_mid, exposure_s, threshold)
+    ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """The mover's parts at t as ground truth counts them over frame k's exposure
+        (hsuav.generator.disc_truth.counted)."""
+        return disc_truth.counted(mover, t, self.frame_time(k), self.exposure_s(k), threshold)
+
+    def _truth_box(self, mover: Mover, t: float, k: int, proj) -> Box | None:
+        return proj.amodal_box(disc_truth.box_points(mover, self._counted(mover, t, k)))
 
     def truth_mesh(self, t: float, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The target's mesh at t (within frame k) as ground truth counts it: target_mesh
-        without the disc faces below uav.TRUTH_OPACITY over frame k's exposure (collapsed to
-        their motor centre, which lies inside the target; hsuav.generator.disc_truth)."""
-        return np.concatenate(self._truth_vertices(self.target, t, k)), self._faces
+        with the disc faces below uav.TRUTH_OPACITY over frame k's exposure collapsed to
+        degenerate triangles at their disc centre (hsuav.generator.disc_truth); the
+        silhouette skips them (zero area)."""
+        return np.concatenate([v for v, _ in self._counted(self.target, t, k)]), self._faces
+
+    def truth_box(self, t: float, k: int) -> Box | None:
+        """The target's amodal box at t (within frame k): the vertices of the faces ground
+        truth counts (disc_truth.box_points; a dropped disc's centre lies outside the
+        airframe, so it is left out)."""
+        return self._truth_box(self.target, t, k, self.projector(t))
+
+    def distractor_boxes(self, t: float, k: int) -> list[Box | None]:
+        """Each distractor's amodal box at t by the target's truth rule (truth_box), for BC."""
+        proj = self.projector(t)
+        return [self._truth_box(m, t, k, proj) for m in self.distractors]
 
     def truth_mask(self, t: float, k: int, threshold: float = uav.TRUTH_OPACITY) -> np.ndarray:
         """(H, W) bool target mask at t, after apply(t, k): the renderer's mask rule with every
@@ -131,16 +146,13 @@ class World(ScenePlan):
         if not discs:
             return self.renderer.render_mask()
         r = self.renderer
-        half = self.exposure_s(k) / (2 * int(self.subframes[k]))
-        truth = {id(m): self._truth_vertices(m, t, k, threshold) for m, _, _ in discs}
+        truth = {id(m): self._counted(m, t, k, threshold) for m, _, _ in discs}
         for mover, i, name in discs:
-            r.set_vertices(name, truth[id(mover)][i])
+            r.set_vertices(name, truth[id(mover)][i][0])
         r.commit()
         mask = r.render_mask()
-        for mover, i, name in discs:
-            part = mover.parts[i]
-            keep = uav.disc_opacity(part, t - half, t + half) >= uav.DROP_OPACITY
-            r.set_vertices(name, uav.drop_faces(part, mover.vertices(t)[i], keep))
+        for _, _, name in discs:
+            r.set_vertices(name, self._rendered[name])
         r.commit()
         return mask
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from hsuav.generator import disc_truth, uav
 from hsuav.generator import material_library as lib
 from hsuav.generator import position_lights as pl
-from hsuav.generator import uav
 from hsuav.generator.spectra import GRID_NM, integrate
 
 
@@ -296,7 +296,15 @@ def test_world_with_lights_and_rotors_is_deterministic_and_its_truth_ignores_emi
     assert np.array_equal(a.renderer.render_mask(), rendered)
     assert m15.any() and not (m15 & ~ma).any() and m15.sum() < ma.sum()
     props = [p for p in a.target.parts if p.rotors]
-    assert all((a.frame_opacity(p, 0) < uav.TRUTH_OPACITY).all() for p in props)
+    t_mid, x = a.frame_time(0), a.exposure_s(0)
+    assert all((disc_truth.frame_opacity(p, t_mid, x) < uav.TRUTH_OPACITY).all() for p in props)
+    # every disc face dropped: the amodal box is the airframe's without its discs (the
+    # collapsed faces' point, the disc centre above the motor, stretches no box)
+    airframe = np.concatenate(
+        [v for p, v in zip(a.target.parts, a.target.vertices(t0)) if not p.rotors]
+    )
+    assert a.truth_box(t0, 0) == a.projector(t0).amodal_box(airframe)
+    assert a.truth_box(t0, 0) != a.projector(t0).amodal_box(a.truth_mesh(t0, 0)[0])
     # the still camera's background scenes hold no position light (nor any part of the UAV)
     from hsuav.generator.render import CameraPose
     from hsuav.generator.static_background import StaticBackground
@@ -443,3 +451,52 @@ def test_truth_counts_disc_faces_at_least_half_opaque_over_the_exposure():
     assert 8 <= truth.sum() < on.sum()
     assert r.solidity < uav.TRUTH_OPACITY
     assert not renderer(uniform >= uav.TRUTH_OPACITY).render_mask().any()
+
+
+def _area(tri: np.ndarray) -> np.ndarray:
+    """(F,) areas of triangles (F, 3, 3)."""
+    return np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) / 2
+
+
+def test_motion_blur_renders_each_subframes_disc_but_truth_counts_the_whole_frames():
+    """A face the blades cover in one 0.25 ms sub-frame is drawn in it, yet over the 4 ms frame
+    it is covered less than half the time, so ground truth does not count it."""
+    from hsuav.generator import mitsuba_setup
+    from hsuav.generator.render import RenderQuality
+    from hsuav.generator.specs import CameraSpec, DatasetSpec, Event, SequencePlan, load_background
+    from hsuav.generator.world import World
+
+    spec = DatasetSpec(
+        name="blur", sequences=[],
+        camera=CameraSpec(width=48, height=26, focal_length_mm=(20.0, 20.0), target_px=(8, 15)),
+        backgrounds={"sky": {"frames": {"test": 2}, "sequence_frames": 2}},
+    )  # fmt: skip
+    blur = Event(type="motion_blur", start=0, end=1, params={"exposure_s": 4e-3, "subframes": 16})
+    plan = SequencePlan(
+        id="b", background="sky", frames=2, seed=3, uav_type="quadcopter", events=[blur]
+    )
+    w = World(mitsuba_setup.load(), plan, spec, load_background("backgrounds/sky.yaml"),
+              RenderQuality.preset("draft"))  # fmt: skip
+    times = w.subframe_times(0)
+    assert len(times) == 16 and w.exposure_s(0) == 4e-3
+    t, half = times[5], w.exposure_s(0) / 32
+    w.apply(t, 0)
+    truth = w.truth_mesh(t, 0)[0]
+    seen = 0
+    for name, part, verts in zip(w.target.names, w.target.parts, w.target.vertices(t)):
+        if not part.rotors:
+            continue
+        sub = uav.disc_opacity(part, t - half, t + half)
+        frame = disc_truth.frame_opacity(part, w.frame_time(0), w.exposure_s(0))
+        faint = (sub >= uav.TRUTH_OPACITY) & (frame < uav.TRUTH_OPACITY)
+        seen += int(faint.sum())
+        drawn = np.array(next(iter(w.renderer.params.values()))[f"{name}.vertex_positions"])
+        drawn = drawn.reshape(-1, 3)
+        assert np.allclose(drawn, uav.drop_faces(part, verts, sub >= uav.DROP_OPACITY), atol=1e-5)
+        assert (_area(drawn[part.faces[faint]]) > 0).all()  # rendered in this sub-frame
+        i = w.target.parts.index(part)
+        offset = sum(len(p.vertices) for p in w.target.parts[:i])
+        counted = truth[offset : offset + len(part.vertices)]
+        assert (_area(counted[part.faces[faint]]) == 0).all()  # not target over the frame
+        assert (_area(counted[part.faces[frame >= uav.TRUTH_OPACITY]]) > 0).all()
+    assert seen > 0
