@@ -40,8 +40,10 @@ motors below the disc get no direct sun instead of 81-94 % of it; at the 0.02-0.
 exposures of sharp frames most faces are 0 (dropped) or opaque over most of the exposure,
 and only the smeared blade edges shadow too much.
 Ground truth: a disc face counts as target where its opacity over the frame's exposure is at
-least TRUTH_OPACITY (0.5); fainter faces are dropped from the target's mask, box and silhouette
-(World.truth_mask, World.truth_mesh), and the pixel is whatever lies behind them.
+least TRUTH_OPACITY (0.5); fainter faces are dropped from the target's (and distractors')
+mask, box and silhouette (World.truth_mask, truth_mesh, truth_box, distractor_boxes;
+hsuav.generator.disc_truth), and the pixel is whatever lies behind them. The box spans only
+the counted faces' vertices, not the disc centre the dropped faces collapse onto.
 
 Position lights (hsuav.generator.position_lights): red (left) and green (right) navigation
 LEDs under the motors or at the wing tips, and a white or infrared anti-collision strobe under
