@@ -177,6 +177,7 @@ def _street_trees(
 
 STREET_SETBACK_M = 15.0  # the parking lane's centre before the mean house line (d0)
 CAR_M = ((4.0, 4.9), (1.7, 1.85), (1.4, 1.55))  # length, width, height of a passenger car
+CAR_CLEARANCE_M = 0.2  # the body's underside above the road (wheels fill it)
 CAR_BAY_M = 6.0  # a parallel-parking bay's length (UK Manual for Streets, 2007: 6 m)
 CAR_OCCUPANCY = (0.4, 0.9)  # share of the bays with a car (a modelling choice)
 CAR_PAINTS = (("abs_white", 0.35), ("black_plastic", 0.19), ("paint_grey", 0.27),
@@ -233,8 +234,10 @@ def _street(
         (ln, wd, ht) = (_u(rng, r) for r in CAR_M)
         xc, yc = xs + CAR_BAY_M / 2 + float(rng.uniform(-0.4, 0.4)), street
         paint = str(paints[int(rng.choice(len(paints), p=shares))])
-        out.setdefault(paint, []).append(facade._box(xc, yc, 0.2 + 0.3 * ht, ln, wd, 0.6 * ht))
-        cabin = facade._box(xc - 0.05 * ln, yc, 0.2 + 0.8 * ht, 0.55 * ln, 0.9 * wd, 0.4 * ht)
+        body = ht - CAR_CLEARANCE_M  # the roof at ht: body 60 %, cabin 40 % above the clearance
+        z0 = CAR_CLEARANCE_M
+        out.setdefault(paint, []).append(facade._box(xc, yc, z0 + 0.3 * body, ln, wd, 0.6 * body))
+        cabin = facade._box(xc - 0.05 * ln, yc, z0 + 0.8 * body, 0.55 * ln, 0.9 * wd, 0.4 * body)
         out.setdefault("glazing", []).append(cabin)
         for dx in (-0.33, 0.33):  # the wheels under the body
             wheel = facade._box(xc + dx * ln, yc - 0.01, 0.3, 0.6, wd + 0.02, 0.6)

@@ -143,20 +143,26 @@ def test_street_town_and_rainwater_goods_stand_behind_the_uav_band(seed):
 
 def test_new_street_parts_draw_nothing_from_the_layout_or_facade_streams(monkeypatch):
     keep = ("house_volumes", "roofs", "windows", "sills", "balconies_concrete", "ground")
-    full = _plan("building", 3).bg.shapes
+    full_bg = _plan("building", 3).bg
+    full = full_bg.shapes
     again = _plan("building", 3).bg.shapes  # seeded: the same parts again
     assert all(np.array_equal(again[k].vertices, full[k].vertices)
                for k in full if k.startswith(STREET_PARTS))  # fmt: skip
     monkeypatch.setattr(B, "_street", lambda *a: {})
     monkeypatch.setattr(B, "_town", lambda *a: ({}, []))
     monkeypatch.setattr(B, "_street_trees", lambda *a: {})
-    bare = _plan("building", 3).bg.shapes
+    bare_bg = _plan("building", 3).bg
+    bare = bare_bg.shapes
     assert not any(k.startswith(("street_", "town_", "trees_")) for k in bare)
     for k in keep:
         if k in full and hasattr(full[k], "vertices"):
             assert np.array_equal(full[k].vertices, bare[k].vertices), k
     for k in (k for k in full if k.startswith("facade_")):  # the facades' weight maps too
         assert np.array_equal(full[k].material.weight, bare[k].material.weight), k
+    # the layout stream's last draws come after the street parts: the ground's weight map and
+    # the view's pitch (backgrounds._finish) would change if a street part drew from it
+    assert np.array_equal(full["ground"].material.weight, bare["ground"].material.weight)
+    assert full_bg.pitch0 == bare_bg.pitch0
 
 
 def test_parked_cars_fill_bays_without_overlap_and_stand_on_the_ground():
@@ -165,6 +171,9 @@ def test_parked_cars_fill_bays_without_overlap_and_stand_on_the_ground():
     parts = B._street(fronts, 300.0, np.random.default_rng(1))
     tyres = trimesh.util.concatenate(parts["tyre"])
     assert math.isclose(tyres.bounds[0, 2], 0.0, abs_tol=1e-9)  # wheels on the ground
+    cabins = trimesh.util.concatenate(parts["glazing"])  # roofs at the stated car heights
+    lo, hi = B.CAR_M[2]
+    assert lo - 1e-9 <= cabins.bounds[1, 2] <= hi + 1e-9
     bodies = [m for k, v in parts.items() if k in dict(B.CAR_PAINTS) for m in v
               if m.extents[0] > 3.0]  # fmt: skip
     xs = np.array(sorted((b.bounds[0, 0], b.bounds[1, 0]) for b in bodies))
