@@ -48,7 +48,9 @@ from hsuav.identity import IdentityError
 # at RenderQuality.subframe_spp from the sharp count (default/high only).
 # 5, session 6: rotor-disc faces below 1e-4 opacity leave the geometry each sub-frame (no solid
 # disc shadows) and ground truth counts a disc face only where it is >= 0.5 opaque over the
-# frame's exposure; the AE preview renders at a quarter of the samples; background sub-streams
+# frame's exposure (boxes, distractor boxes and the BC flag too); the AE preview renders at a
+# quarter of the samples; an independent-sampler sub-frame renders >= 1 sample; background
+# sub-streams
 # (clutter, pane interiors, skyline, horizon, understorey) spawn from the layout stream; the
 # building view's street, parked cars, rainwater goods, street trees and town behind the houses.
 OUTPUT_VERSION = 5
