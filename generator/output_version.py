@@ -50,9 +50,8 @@ from hsuav.identity import IdentityError
 # disc shadows) and ground truth counts a disc face only where it is >= 0.5 opaque over the
 # frame's exposure (boxes, distractor boxes and the BC flag too); the AE preview renders at a
 # quarter of the samples; an independent-sampler sub-frame renders >= 1 sample; background
-# sub-streams
-# (clutter, pane interiors, skyline, horizon, understorey) spawn from the layout stream; the
-# building view's street, parked cars, rainwater goods, street trees and town behind the houses.
+# sub-streams (clutter, pane interiors, skyline, horizon, understorey) spawn from the layout
+# stream; the building view's street, parked cars, rainwater goods, street trees and town.
 OUTPUT_VERSION = 5
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 
