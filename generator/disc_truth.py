@@ -20,14 +20,6 @@ import numpy as np
 from hsuav.generator import uav
 
 
-def planned_exposure_s(plan, k: int) -> float:
-    """Frame k's exposure before any auto-exposure: a motion-blur frame's blur exposure, else
-    the configured exposure times the exposure-step factor."""
-    if plan.subframes[k] > 1:
-        return float(plan.blur_exposure[k])
-    return plan.cam.config.exposure_s * float(plan.exposure_factor[k])
-
-
 def frame_opacity(part: uav.Part, t_mid: float, exposure_s: float) -> np.ndarray:
     """(F,) a rotor-disc part's face opacities over the exposure centred on t_mid."""
     return uav.disc_opacity(part, t_mid - exposure_s / 2, t_mid + exposure_s / 2)

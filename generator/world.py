@@ -62,23 +62,17 @@ class World(ScenePlan):
         self._led_values: dict[str, np.ndarray] = {}
         self._rendered: dict[str, np.ndarray] = {}  # each disc's vertices as apply drew them
 
-    def set_exposure(self, k: int, exposure_s: float) -> bool:
+    def set_exposure(self, k: int, exposure_s: float) -> None:
         """The exposure the camera uses for frame k (auto-exposure, hsuav.generator.sequence);
-        True when that changes what frame k looks like (rotor discs, strobes)."""
-        before = self.exposure_s(k)
+        it sets how frame k's rotor discs and strobes look."""
         self._exposure[k] = float(exposure_s)
-        return self.exposure_s(k) != before and self.exposure_dependent
-
-    @property
-    def exposure_dependent(self) -> bool:
-        return any(p.rotors or p.light for m in (self.target, *self.distractors) for p in m.parts)
 
     def exposure_s(self, k: int) -> float:
         """Frame k's exposure time, s: a motion-blur frame's blur exposure, else the one set
         by set_exposure (default: the configured exposure times the exposure-step factor)."""
-        if self.subframes[k] > 1 or k not in self._exposure:
-            return disc_truth.planned_exposure_s(self, k)
-        return self._exposure[k]
+        if self.subframes[k] > 1:
+            return float(self.blur_exposure[k])
+        return self._exposure.get(k, self.cam.config.exposure_s * float(self.exposure_factor[k]))
 
     def apply(self, t: float, k: int) -> None:
         """Move everything to time t (within frame k) and commit. Rotor discs and position
