@@ -282,35 +282,41 @@ SUMMARY_COLUMNS = (
 
 
 def sequence_summary(dataset: Path) -> str:
-    """CSV, one row per sequence, of what makes a sequence hard, from its groundtruth.csv: the
-    share of absent frames, the visible box's median width, height and area (present frames),
-    the target's image speed (px/frame, median and max) and the share of present frames with
-    each attribute flag (``<A>_pct_present``: percent of the frames with the target in view, the
-    frames the leaderboard scores attribute A on; an absent frame's flags are not counted)."""
-    import numpy as np
-
+    """CSV, one row per sequence (:func:`summary_row`), of what makes a sequence hard, from its
+    groundtruth.csv."""
     from hsuav.dataset import Dataset
 
     ds = Dataset(dataset)
     bg = {e["id"]: e.get("background", "") for e in ds.index["sequences"]}
-    lines = [",".join(SUMMARY_COLUMNS)]
-    for sid in ds.ids():
-        g = ds.sequence(sid).groundtruth
-        present = g["absent"].to_numpy() == 0
-        w, h = g["w"].to_numpy()[present], g["h"].to_numpy()[present]
-        speed = g["speed_px"].to_numpy()[present]
+    rows = [
+        summary_row(sid, str(bg.get(sid, "")), ds.sequence(sid).groundtruth) for sid in ds.ids()
+    ]
+    return "\n".join([",".join(SUMMARY_COLUMNS), *(",".join(r) for r in rows)]) + "\n"
 
-        def med(v):
-            return f"{np.median(v):.1f}" if len(v) else ""
 
-        row = [sid, str(bg.get(sid, "")), str(len(g)), f"{100 * (~present).mean():.1f}"]
-        row += [med(w), med(h), med(w * h), med(speed), f"{speed.max():.1f}" if len(speed) else ""]
-        row += [
-            f"{100 * (g[a].to_numpy()[present] != 0).mean():.1f}" if present.any() else ""
-            for a in ATTRIBUTE_COLUMNS
-        ]
-        lines.append(",".join(row))
-    return "\n".join(lines) + "\n"
+def summary_row(sid: str, background: str, g) -> list[str]:
+    """One sequences.csv row (SUMMARY_COLUMNS) from a groundtruth table `g` (pandas, the dataset
+    contract's columns): the share of absent frames, the visible box's median width, height and
+    area in px (present frames), the target's image speed (px/frame, median and max, present
+    frames) and the share of present frames with each attribute flag (``<A>_pct_present``:
+    percent of the frames with the target in view, the frames the leaderboard scores attribute
+    A on; an absent frame's flags are not counted). Percentages and medians to one decimal."""
+    import numpy as np
+
+    present = g["absent"].to_numpy() == 0
+    w, h = g["w"].to_numpy()[present], g["h"].to_numpy()[present]
+    speed = g["speed_px"].to_numpy()[present]
+
+    def med(v):
+        return f"{np.median(v):.1f}" if len(v) else ""
+
+    row = [sid, background, str(len(g)), f"{100 * (~present).mean():.1f}"]
+    row += [med(w), med(h), med(w * h), med(speed), f"{speed.max():.1f}" if len(speed) else ""]
+    row += [
+        f"{100 * (g[a].to_numpy()[present] != 0).mean():.1f}" if present.any() else ""
+        for a in ATTRIBUTE_COLUMNS
+    ]
+    return row
 
 
 def _breakdown_tables(csv_path: Path, out: Path) -> None:

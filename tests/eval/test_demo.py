@@ -184,9 +184,40 @@ def test_reproduce_resumes_and_refuses_another_dataset_or_other_parameters(demo,
     assert "holds a dataset itself" in line
 
 
-def test_the_sequence_summary_counts_attributes_on_present_frames_only(rendered_demo):
-    """sequences.csv's attribute shares use the frames the leaderboard scores an attribute on
-    (target present), not all frames; absent_pct holds the absent frames' share."""
+def test_the_sequence_summary_counts_attributes_on_present_frames_only():
+    """A hand-written four-frame ground truth: frame 2 is absent and carries OCC and OV flags
+    (an out-of-view frame does), so they must not count; of the three present frames one is
+    OCC (33.3 %), two FM (66.7 %), none OV. Boxes 10x4, 12x6, 20x8 px on the present frames:
+    medians 12.0 x 6.0, area 72.0; speeds 1, 3, 8 px/frame: median 3.0, max 8.0."""
+    import pandas as pd
+
+    g = pd.DataFrame(
+        {
+            "absent": [0, 0, 1, 0],
+            "w": [10.0, 12.0, 0.0, 20.0],
+            "h": [4.0, 6.0, 0.0, 8.0],
+            "speed_px": [1.0, 3.0, 50.0, 8.0],
+            **{a: [0, 0, 0, 0] for a in R.ATTRIBUTE_COLUMNS},
+        }
+    )
+    g.loc[[1, 2], "OCC"] = 1
+    g.loc[2, "OV"] = 1
+    g.loc[[0, 3], "FM"] = 1
+    row = dict(zip(R.SUMMARY_COLUMNS, R.summary_row("seq_a", "wood", g), strict=True))
+    assert row["sequence"] == "seq_a" and row["background"] == "wood" and row["frames"] == "4"
+    assert row["absent_pct"] == "25.0"
+    assert (row["target_w_px_median"], row["target_h_px_median"]) == ("12.0", "6.0")
+    assert row["target_area_px_median"] == "72.0"
+    assert (row["speed_px_median"], row["speed_px_max"]) == ("3.0", "8.0")
+    assert (row["OCC_pct_present"], row["OV_pct_present"], row["FM_pct_present"]) == (
+        "33.3",
+        "0.0",
+        "66.7",
+    )
+    assert row["SV_pct_present"] == "0.0"
+
+
+def test_the_sequence_summary_has_a_row_per_sequence(rendered_demo):
     import io
 
     import pandas as pd
@@ -194,11 +225,5 @@ def test_the_sequence_summary_counts_attributes_on_present_frames_only(rendered_
     from hsuav.dataset import Dataset
 
     table = pd.read_csv(io.StringIO(R.sequence_summary(rendered_demo)))
-    ds = Dataset(rendered_demo)
-    for _, row in table.iterrows():
-        g = ds.sequence(row["sequence"]).groundtruth
-        present = g["absent"].to_numpy() == 0
-        assert row["absent_pct"] == pytest.approx(100 * (~present).mean(), abs=0.05)
-        for a in R.ATTRIBUTE_COLUMNS:
-            want = 100 * (g[a].to_numpy()[present] != 0).mean()
-            assert row[f"{a}_pct_present"] == pytest.approx(want, abs=0.05), (row["sequence"], a)
+    assert list(table.columns) == list(R.SUMMARY_COLUMNS)
+    assert list(table["sequence"]) == list(Dataset(rendered_demo).ids())
