@@ -79,6 +79,11 @@ def check_count(sampler: str, n: int, what: str) -> int:
     return n
 
 
+def largest_honoured(sampler: str, n: int, above: int = 0) -> int:
+    """The largest count k with above < k <= n that `sampler` renders exactly, 0 if none."""
+    return next((k for k in range(n, above, -1) if HONOURED[sampler](k)), 0)
+
+
 SPP_FIELDS = ("cube_sun_spp", "cube_sky_spp", "pan_sun_spp", "pan_sky_spp")
 
 # Fewest samples per render call at which a stratified sampler keeps its wavelength strata
@@ -181,10 +186,7 @@ class RenderQuality(BaseModel):
         if self.sampler == "independent":
             return max(n // subframes, 1) if n else 0
         floor = min(n, STRATA_FLOOR["pan" if sensor == "pan" else "cube"])
-        k = n // subframes
-        while k > floor and not HONOURED[self.sampler](k):
-            k -= 1
-        return max(k, floor)
+        return max(largest_honoured(self.sampler, n // subframes, above=floor), floor)
 
     @classmethod
     def preset(cls, name: str) -> RenderQuality:

@@ -36,7 +36,7 @@ from hsuav.generator.camera.exposure import AutoExposure, saturated_fraction
 from hsuav.generator.camera.recording import CameraRecorder
 from hsuav.generator.frame_render import measure_noise, noise_record, render_frame
 from hsuav.generator.frame_truth import frame_row
-from hsuav.generator.render import HONOURED
+from hsuav.generator.render import largest_honoured
 from hsuav.generator.specs import OutputSpec
 
 
@@ -98,10 +98,7 @@ median-filters it 3x3 (hsuav.generator.camera.exposure), so it tolerates the ext
 
 def _preview_count(sampler: str, n: int) -> int:
     """The largest count <= n / PREVIEW_DIVISOR that `sampler` honours (n itself if none)."""
-    m = n // PREVIEW_DIVISOR
-    while m >= 1 and not HONOURED[sampler](m):
-        m -= 1
-    return m if m >= 1 else n
+    return largest_honoured(sampler, n // PREVIEW_DIVISOR) or n
 
 
 def preview_cube(world, times: list[float], seed: int) -> np.ndarray:

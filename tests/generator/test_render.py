@@ -272,3 +272,20 @@ def test_an_independent_subframe_renders_at_least_one_sample_and_zero_is_refused
     r, _, _ = _shadow_mirror_scene(mi, draft)
     with pytest.raises(QualityError, match="0 spp"):
         r.render_pass("cube", "sun", 1, spp=0)
+
+
+def test_largest_honoured_count_and_the_preview_count():
+    """ldsampler honours powers of 4, independent every count: known answers."""
+    from hsuav.generator.render import largest_honoured
+    from hsuav.generator.sequence import _preview_count
+
+    assert largest_honoured("ldsampler", 63) == 16
+    assert largest_honoured("ldsampler", 64) == 64
+    assert largest_honoured("ldsampler", 64, above=64) == 0
+    assert largest_honoured("ldsampler", 15, above=4) == 0
+    assert largest_honoured("independent", 7, above=3) == 7
+    assert _preview_count("ldsampler", 256) == 64  # a quarter
+    assert _preview_count("ldsampler", 64) == 16
+    assert _preview_count("ldsampler", 16) == 4
+    assert _preview_count("ldsampler", 2) == 2  # nothing below: the pass's own count
+    assert _preview_count("independent", 10) == 2
