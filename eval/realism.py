@@ -20,7 +20,9 @@ Per background, over every sequence (`hsuav realism DATASET`, benchmarks/bench_r
   contrast (a target darker than its surround);
 * saturated pixels per frame: raw mosaic values at the ADC's top code (2^bits - 1, meta.json
   camera.noise) when the raw mosaic is stored, else virtual-band values at or above the full
-  scale (2^bits - 1 - black level, a proxy: the correction matrix mixes positions);
+  scale (2^bits - 1 - black level, a proxy: the correction matrix mixes positions); also
+  outside saturation events (an exposure step that lengthens the exposure, until the AE has
+  corrected it: :func:`exposure_event_frames`), where issue 15 asks for under 0.5 % per frame;
 * achieved UAV speed: the target centre in the camera frame from groundtruth.csv (amodal box
   centre through the pinhole model of meta.json: width, height, fov_x_deg; times range_m),
   differenced over two frame intervals (central difference, m/s). Valid only while the camera
@@ -245,6 +247,7 @@ class SequenceRealism:
     weber_pan: list[float] = field(default_factory=list)
     saturated_fraction: list[float] = field(default_factory=list)
     saturation_source: str = "raw"
+    in_saturation_event: list[bool] = field(default_factory=list)  # exposure_event_frames
     speeds_mps: list[float] = field(default_factory=list)
     speed_cap_mps: float | None = None
     speed_note: str = ""
@@ -263,13 +266,49 @@ def _speed_cap(meta: dict) -> float:
     return MAX_SPEED_MPS * (DASH_FACTOR if dash else 1.0)
 
 
+SETTLED = 1.05
+"""An exposure step has settled once the AE has brought the exposure within 5 % of its own."""
+
+
+def _fps(meta: dict) -> float | None:
+    return meta.get("world", {}).get("camera", {}).get("fps") or meta.get("camera", {}).get("fps")
+
+
+def exposure_event_frames(meta: dict, n_frames: int) -> np.ndarray:
+    """Per frame, True inside a saturation event: an exposure step that lengthens the exposure
+    (factor > 1; generator/plan.py applies it from its frame on), for as long as its
+    disturbance lasts: to the sequence's end under ``fixed`` and ``sequence`` AE (it persists),
+    under ``frame`` AE until the exposure is back within SETTLED of the AE's own: the log error
+    ln f falls by (1 - alpha) per frame, alpha = 1 - exp(-1 / (fps settling_s))
+    (generator/camera/exposure.py), so that takes ceil(ln(ln SETTLED / ln f) / ln(1 - alpha))
+    frames after the step. Saturation in these frames is the event's, not the AE's failure."""
+    out = np.zeros(n_frames, bool)
+    exposure = meta.get("exposure", {})
+    for e in _events(meta):
+        f = float(e.get("params", {}).get("factor", 2.0))
+        if e.get("type") != "exposure_step" or f <= 1.0:
+            continue
+        start, end = int(e["start"]), n_frames
+        fps, settling = _fps(meta), exposure.get("settling_s")
+        if exposure.get("mode") == "frame" and fps and settling:
+            alpha = 1.0 - math.exp(-1.0 / (float(fps) * float(settling)))
+            n = (
+                math.log(math.log(SETTLED) / math.log(f)) / math.log(1.0 - alpha)
+                if f > SETTLED
+                else 0
+            )
+            end = min(start + 1 + max(math.ceil(n), 0), n_frames)
+        out[start:end] = True
+    return out
+
+
 def _sequence_speeds(seq: SequenceReader) -> tuple[list[float], str]:
     meta, gt = seq.meta, seq.groundtruth
     events = _events(meta)
     if any(e.get("type") == "camera_track" for e in events):
         return [], "camera tracks the target: pixel motion is not world motion"
     fov = meta.get("fov_x_deg")
-    fps = meta.get("world", {}).get("camera", {}).get("fps") or meta.get("camera", {}).get("fps")
+    fps = _fps(meta)
     if fov is None or fps is None:
         return [], "meta.json has no fov_x_deg / fps"
     valid = np.ones(seq.n_frames, bool)
@@ -339,6 +378,7 @@ def measure_sequence(
         values = _target_measures(seq, t, cube, pan, box) if present else (math.nan,) * 5
         for name, v in zip(TARGET_MEASURES, values):
             getattr(res, name).append(v)
+    res.in_saturation_event = exposure_event_frames(seq.meta, seq.n_frames).tolist()
     world = seq.meta.get("world", {})
     if "reflection_px" in world:
         res.reflection_px = [int(v) for v in world["reflection_px"]]
@@ -384,6 +424,8 @@ class BackgroundRealism:
     saturated_max: float | None
     frames_over_half_percent_saturated: float | None
     saturation_source: str
+    saturated_max_outside_events: float | None  # frames outside exposure_event_frames
+    frames_over_half_percent_saturated_outside_events: float | None
     speed_max_per_sequence: list[float | None]
     speed_caps: list[float | None]
     sequences_over_cap: int | None
@@ -398,6 +440,7 @@ def summarise(background: str, seqs: list[SequenceRealism]) -> BackgroundRealism
     pcs = [[row[k] for s in seqs for row in s.slope_pcs if k < len(row)] for k in range(N_PCS)]
     lo, hi = NATURAL_SLOPE
     sat = cat("saturated_fraction")
+    quiet = [v for v, event in zip(sat, cat("in_saturation_event"), strict=True) if not event]
     maxima, over = [], 0
     for s in seqs:
         v = np.asarray(s.speeds_mps, float)
@@ -425,6 +468,8 @@ def summarise(background: str, seqs: list[SequenceRealism]) -> BackgroundRealism
         saturated_max=float(np.max(sat)) if sat else None,
         frames_over_half_percent_saturated=_frac(sat, lambda v: v > 0.005),
         saturation_source=",".join(sorted({s.saturation_source for s in seqs})),
+        saturated_max_outside_events=float(np.max(quiet)) if quiet else None,
+        frames_over_half_percent_saturated_outside_events=_frac(quiet, lambda v: v > 0.005),
         speed_max_per_sequence=maxima,
         speed_caps=[s.speed_cap_mps for s in seqs],
         sequences_over_cap=over if caps_known else None,
@@ -566,6 +611,7 @@ def table_rows(report: RealismReport) -> list[tuple[str, list[str]]]:
         row("frames Weber < 0", lambda b: _fmt_frac(b.negative_fraction_grey)),
         row("saturated px, mean / max", lambda b: _sat(b)),
         row("frames > 0.5 % saturated", lambda b: _fmt_frac(b.frames_over_half_percent_saturated)),
+        row("... outside exposure steps, max / > 0.5 %", lambda b: _sat_quiet(b)),
         row("max speed m/s, median / max", speeds),
         row(
             "sequences over speed cap",
@@ -580,6 +626,13 @@ def _sat(b: BackgroundRealism) -> str:
     if b.saturated_mean is None:
         return "-"
     return f"{100 * b.saturated_mean:.2f} / {100 * b.saturated_max:.2f} % ({b.saturation_source})"
+
+
+def _sat_quiet(b: BackgroundRealism) -> str:
+    if b.saturated_max_outside_events is None:
+        return "-"
+    share = _fmt_frac(b.frames_over_half_percent_saturated_outside_events)
+    return f"{100 * b.saturated_max_outside_events:.2f} % / {share}"
 
 
 def _reflection(b: BackgroundRealism) -> str:

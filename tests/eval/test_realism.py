@@ -232,3 +232,49 @@ def test_glass_reflections_count_over_the_frames_that_allow_them(tmp_path):
     b = rl.summarise("glass", [res])
     assert b.reflection_visible_fraction == pytest.approx(2 / 3)  # frame 1: tilt brings it in
     assert b.reflection_allowed_fraction == pytest.approx(3 / 4)
+
+
+def _step_meta(mode: str, factor: float, start: int = 2) -> dict:
+    return {
+        "world": {
+            "camera": {"fps": 25.0},
+            "plan": {
+                "events": [
+                    {
+                        "type": "exposure_step",
+                        "start": start,
+                        "end": start,
+                        "params": {"factor": factor},
+                    }
+                ]
+            },
+        },
+        "exposure": {"mode": mode, "settling_s": 0.2},
+    }
+
+
+def test_exposure_step_frames_are_the_saturation_event_until_the_ae_has_corrected_it():
+    """alpha = 1 - exp(-1 / (25 x 0.2)) = 0.1813; a 1.5x step needs
+    ceil(ln(ln 1.05 / ln 1.5) / ln(1 - alpha)) = ceil(10.59) = 11 frames after its own."""
+    ev = rl.exposure_event_frames(_step_meta("frame", 1.5), 20)
+    assert ev.tolist() == [False, False] + [True] * 12 + [False] * 6
+    # a step that persists (fixed or sequence AE) lasts to the end; a darkening one is none
+    assert (
+        rl.exposure_event_frames(_step_meta("sequence", 1.5), 8).tolist()
+        == [False] * 2 + [True] * 6
+    )
+    assert not rl.exposure_event_frames(_step_meta("frame", 0.5), 8).any()
+    assert not rl.exposure_event_frames({"world": {"plan": {"events": []}}}, 8).any()
+
+
+def test_saturation_outside_events_leaves_the_step_frames_out(tmp_path):
+    events = [{"type": "exposure_step", "start": 2, "end": 2, "params": {"factor": 3.0}}]
+    root = _write_painted(tmp_path / "ds", events=events)
+    seq = rl.measure_sequence(SequenceReader(root / "sequences" / "painted"))
+    assert seq.in_saturation_event == [False, False, True, True]  # no AE record: it persists
+    seq.saturated_fraction = [0.001, 0.002, 0.03, 0.02]
+    b = rl.summarise("glass", [seq])
+    assert b.saturated_max == pytest.approx(0.03)
+    assert b.frames_over_half_percent_saturated == pytest.approx(0.5)
+    assert b.saturated_max_outside_events == pytest.approx(0.002)
+    assert b.frames_over_half_percent_saturated_outside_events == 0.0
