@@ -123,12 +123,23 @@ def train(
 def export(
     model: Path = typer.Argument(..., help="model folder from `detector train` (or its best.pt)"),
     out: Path = typer.Option(..., "--out", help="ONNX file to write"),
+    fixed: str = typer.Option(
+        "", "--fixed", help="fixed input HxW, e.g. 512x512 (default: dynamic height and width)"
+    ),
 ) -> None:
-    """Export to ONNX (opset 17, dynamic batch); prints the max abs difference vs torch."""
+    """Export to ONNX (opset 17, dynamic batch and H/W); prints the max abs difference vs torch."""
     _need_torch()
     from hsuav.trackers.detector.export import export_onnx
 
-    check = export_onnx(model, out)
+    hw = None
+    if fixed:
+        try:
+            hw = tuple(int(v) for v in fixed.lower().split("x"))
+        except ValueError:
+            hw = ()
+        if len(hw) != 2:
+            raise InputError(f"--fixed {fixed!r}: expected HxW, e.g. 288x512")
+    check = export_onnx(model, out, fixed_hw=hw)
     console.print(
         f"{out}: opset {check['opset']}, max abs diff vs torch {check['max_abs_diff']:.2e} "
         f"(boxes {check['max_abs_diff_box_px']:.2e} px, probabilities "
@@ -143,18 +154,24 @@ def evaluate(
     split: str = typer.Option("test", help="split to evaluate"),
     as_json: bool = typer.Option(False, "--json", help="print the report as JSON"),
     out: Path = typer.Option(None, "--out", help="also write the report (JSON) here"),
+    shape: str = typer.Option(
+        "rect", help="letterbox of a dynamic-input model: rect (the frame's aspect) or square"
+    ),
 ) -> None:
     """Precision, recall, mAP@0.5 and @0.5:0.95: overall, per background, per size band."""
     from hsuav.trackers.detector.evaluate import evaluate_onnx
 
-    rep = evaluate_onnx(model, dataset, split)
+    rep = evaluate_onnx(model, dataset, split, shape=shape)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(rep, indent=2) + "\n")
     if as_json:
         print(json.dumps(rep, indent=2))
         return
-    table = Table(title=f"{model.name} on {dataset} ({split}, {rep['frames']} frames)")
+    runs = ", ".join(f"{h}x{w}" for h, w in rep["input_hw"])
+    table = Table(
+        title=f"{model.name} on {dataset} ({split}, {rep['frames']} frames, input {runs})"
+    )
     for col in ("", "P", "R", "mAP@0.5", "mAP@0.5:0.95", "targets"):
         table.add_column(col, justify="right")
     rows = [("overall", rep["overall"])]

@@ -148,7 +148,9 @@ def test_crop_training_runs_and_exports_at_the_frame_size(tiny_det_dataset, tmp_
     card = train(cfg, tmp_path / "m", max_batches=1)
     assert (card["img"], card["train_img"]) == (128, 64)
     check = export_onnx(tmp_path / "m", tmp_path / "m.onnx")
-    assert check["inputs"][2:] == [128, 128] and check["max_abs_diff"] < 1e-4
+    # the validation frames at their rectangular shape, then a square batch (dynamic H/W)
+    assert check["inputs"][0][2:] == [96, 128] and check["inputs"][1][2:] == [128, 128]
+    assert check["max_abs_diff"] < 1e-4
     assert OnnxDetector(tmp_path / "m.onnx").size == 128
     with pytest.raises(DetectorError, match="--frame 96"):
         train(_config(tiny_det_dataset, img=128, frame=96), tmp_path / "bad")

@@ -2,10 +2,20 @@
 
 The EMA weights of ``best.pt`` go into a model whose Detect head decodes boxes (eval mode), so
 the ONNX output is (batch, N, 5 + nc) rows (infer.py). The model card rides along as ONNX
-metadata. The check runs the same inputs (up to 4 validation frames when the training dataset
-is still there, else seeded noise; batch >= 2 to exercise the dynamic axis) through torch and
-onnxruntime and reports the largest absolute difference of all outputs (box pixels and
-probabilities).
+metadata, with an ``input`` entry saying how the model is fed.
+
+Input shape. By default height and width are dynamic too (the network is fully convolutional
+and its anchors are in pixels, so the same weights run at any multiple of 32), and infer.py
+letterboxes each frame rectangularly (long side at the card's ``img``, short side rounded up to
+a multiple of 32: YOLOv5's rectangular inference). onnxruntime runs a dynamic-H/W model as fast
+as one exported at the fixed 288x512 shape (docs/proposed.md, "Speed"). ``fixed_hw`` exports one
+fixed (H, W) instead (the older exports were fixed img x img squares).
+
+The check runs the same inputs through torch and onnxruntime and reports the largest absolute
+difference of all outputs (box pixels and probabilities): up to 4 validation frames of the
+training dataset when it is still there (else seeded noise) at the rectangular shape of those
+frames (or the fixed shape), and for a dynamic model also a seeded-noise batch at img x img;
+batch >= 2 to exercise the dynamic axis.
 The file is written to a temporary name and renamed only when the check has run.
 """
 
@@ -19,6 +29,7 @@ import numpy as np
 
 from hsuav.trackers.detector import DetectorError
 from hsuav.trackers.detector.infer import CARD_KEY
+from hsuav.trackers.detector.views import STRIDE, letterbox, rect_shape
 
 OPSET = 17
 
@@ -48,26 +59,48 @@ def load_trained(model_dir: Path):
     return model.eval(), card
 
 
-def _check_inputs(card: dict, c: int, s: int, n: int = 4) -> np.ndarray:
-    """Up to n validation frames of the training dataset (letterboxed as for validation), or
-    seeded noise when that dataset is not here; at least 2 so the batch axis is exercised."""
+def _val_frames(card: dict, long_side: int, n: int = 4) -> list[np.ndarray]:
+    """Up to n validation frames of the training dataset, (H, W, C) resized to `long_side` as
+    for validation (data.DetectionData.load); [] when that dataset is not here."""
     from hsuav.trackers.detector.data import DetectionData, list_frames
 
     cfg = card.get("config", {})
     try:
         refs = list_frames(cfg["dataset"], "val")
         step = max(len(refs) // n, 1)
-        data = DetectionData(refs[::step][:n], cfg["view"], s, False, cfg["hyp"])
-        imgs = [data[i][0] for i in range(len(data))]
+        data = DetectionData(refs[::step][:n], cfg["view"], long_side, False, cfg["hyp"])
+        return [data.load(i)[0] for i in range(len(data))]
     except Exception:  # noqa: BLE001 - dataset moved or deleted: fall back to noise
-        imgs = []
-    if len(imgs) < 2:
-        return np.random.default_rng(0).random((2, c, s, s), dtype=np.float32)
-    return np.stack(imgs).astype(np.float32)
+        return []
 
 
-def export_onnx(model_dir: Path, out: Path, check_inputs: np.ndarray | None = None) -> dict:
-    """Write `out` (.onnx) and `out`.json (the card with the export check); returns the check."""
+def _check_batches(
+    card: dict, c: int, s: int, fixed_hw: tuple[int, int] | None
+) -> tuple[list[np.ndarray], tuple[int, int] | None]:
+    """The export check's input batches (module docstring) and the (H, W) the training
+    dataset's frames are run at (None without that dataset)."""
+    frames = _val_frames(card, s)
+    frame_hw = rect_shape(*frames[0].shape[:2], s) if frames else None
+    shape = fixed_hw or frame_hw or (s, s)
+    batches = []
+    if len(frames) >= 2 and all(f.shape == frames[0].shape for f in frames):
+        imgs = [letterbox(f, shape)[0].transpose(2, 0, 1) for f in frames]
+        batches.append(np.stack(imgs).astype(np.float32))
+    rng = np.random.default_rng(0)
+    if not batches:
+        batches.append(rng.random((2, c, *shape), dtype=np.float32))
+    if fixed_hw is None and shape != (s, s):
+        batches.append(rng.random((2, c, s, s), dtype=np.float32))
+    return batches, frame_hw
+
+
+def export_onnx(
+    model_dir: Path,
+    out: Path,
+    fixed_hw: tuple[int, int] | None = None,
+) -> dict:
+    """Write `out` (.onnx) and `out`.card.json (the card with the export check); returns the
+    check. Height and width are dynamic unless `fixed_hw` (multiples of 32) is given."""
     import onnx
     import onnxruntime as ort
     import torch
@@ -76,40 +109,49 @@ def export_onnx(model_dir: Path, out: Path, check_inputs: np.ndarray | None = No
     model, card = load_trained(model_dir)
     cfg = card["config"]
     c, s = model.in_channels, int(cfg.get("frame") or cfg["img"])  # the whole-frame size
+    if fixed_hw is not None:
+        fixed_hw = (int(fixed_hw[0]), int(fixed_hw[1]))
+        if min(fixed_hw) <= 0 or fixed_hw[0] % STRIDE or fixed_hw[1] % STRIDE:
+            raise DetectorError(f"input {fixed_hw[0]}x{fixed_hw[1]}: sides must be multiples of 32")
+    batches, frame_hw = _check_batches(card, c, s, fixed_hw)
+    axes = {"images": {0: "batch"}, "detections": {0: "batch"}}
+    if fixed_hw is None:
+        axes = {"images": {0: "batch", 2: "height", 3: "width"}, "detections": {0: "batch", 1: "n"}}
+    trace_hw = fixed_hw or tuple(batches[0].shape[2:])
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     try:
         torch.onnx.export(
             model,
-            (torch.zeros(1, c, s, s),),
+            (torch.zeros(1, c, *trace_hw),),
             str(tmp),
             opset_version=OPSET,
             input_names=["images"],
             output_names=["detections"],
-            dynamic_axes={"images": {0: "batch"}, "detections": {0: "batch"}},
+            dynamic_axes=axes,
             dynamo=False,
         )
         proto = onnx.load(str(tmp))
         onnx.checker.check_model(proto)
-        if check_inputs is None:
-            check_inputs = _check_inputs(card, c, s)
-        with torch.no_grad():
-            ref = model(torch.from_numpy(check_inputs)).numpy()
         sess = ort.InferenceSession(str(tmp), providers=["CPUExecutionProvider"])
-        got = sess.run(None, {"images": check_inputs})[0]
-        diff = float(np.max(np.abs(got - ref)))
-        box_diff = float(np.max(np.abs(got[..., :4] - ref[..., :4])))
-        prob_diff = float(np.max(np.abs(got[..., 4:] - ref[..., 4:])))
+        box_diff = prob_diff = 0.0
+        for x in batches:
+            x = np.ascontiguousarray(x, np.float32)
+            with torch.no_grad():
+                ref = model(torch.from_numpy(x)).numpy()
+            got = sess.run(None, {"images": x})[0]
+            box_diff = max(box_diff, float(np.max(np.abs(got[..., :4] - ref[..., :4]))))
+            prob_diff = max(prob_diff, float(np.max(np.abs(got[..., 4:] - ref[..., 4:]))))
         check = {
             "opset": OPSET,
-            "inputs": list(check_inputs.shape),
-            "max_abs_diff": diff,
+            "inputs": [list(x.shape) for x in batches],
+            "max_abs_diff": max(box_diff, prob_diff),
             "max_abs_diff_box_px": box_diff,
             "max_abs_diff_prob": prob_diff,
             "onnxruntime": ort.__version__,
         }
-        card = {**card, "export": check}
+        card = {**card, "input": _input_entry(s, fixed_hw, frame_hw), "export": check}
         meta = proto.metadata_props.add()
         meta.key, meta.value = CARD_KEY, json.dumps(card)
         onnx.save(proto, str(tmp))
@@ -120,3 +162,19 @@ def export_onnx(model_dir: Path, out: Path, check_inputs: np.ndarray | None = No
     card_path = out.with_suffix(".card.json")
     card_path.write_text(json.dumps(card, indent=2) + "\n")
     return check
+
+
+def _input_entry(s: int, fixed_hw: tuple[int, int] | None, frame_hw: tuple | None) -> dict:
+    """The card's ``input``: how infer.py feeds the model (NCHW float32, about [0, 1])."""
+    if fixed_hw is not None:
+        return {"layout": "NCHW", "spatial": "fixed", "hw": list(fixed_hw)}
+    entry = {
+        "layout": "NCHW",
+        "spatial": "dynamic",
+        "long_side": s,
+        "stride": STRIDE,
+        "letterbox": "rect: long side at long_side, short side rounded up to a multiple of stride",
+    }
+    if frame_hw is not None:  # the shape the training dataset's frames are run at
+        entry["dataset_frame_hw"] = list(frame_hw)
+    return entry

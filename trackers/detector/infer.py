@@ -2,9 +2,17 @@
 
 The ONNX file carries its model card as metadata (key ``hsuav_card``, JSON): view, input size,
 channels, anchors, training config. ``OnnxDetector.detect`` takes a Frame, builds the card's view
-(views.py), letterboxes it to the model's square input, runs the session and turns the decoded
-rows (centre x, y, w, h in input pixels, objectness, class scores) into boxes on the cube grid:
+(views.py), letterboxes it to the model's input, runs the session and turns the decoded rows
+(centre x, y, w, h in input pixels, objectness, class scores) into boxes on the cube grid:
 score = objectness x class probability, confidence threshold, then DIoU-NMS (nms.py).
+
+Input shape. A model exported with dynamic height and width (export.py; the card's ``input``
+says so) is run rectangularly, as YOLOv5 runs inference: the frame's long side at the card's
+``img``, the short side rounded up to a multiple of 32 (views.rect_shape), so a 512x272 fused
+frame costs a 288x512 run instead of 512x512 (docs/proposed.md, "Speed"). ``shape="square"``
+letterboxes it to img x img instead (the training-time validation shape; measured against the
+rectangular one on validation). A model with a fixed input (older exports: square) is always
+run at that shape.
 """
 
 from __future__ import annotations
@@ -17,7 +25,15 @@ import numpy as np
 
 from hsuav.trackers.detector import DetectorError
 from hsuav.trackers.detector.nms import diou_nms
-from hsuav.trackers.detector.views import check_view, frame_grid_scale, frame_view, letterbox
+from hsuav.trackers.detector.views import (
+    STRIDE,
+    check_view,
+    frame_grid_scale,
+    frame_view,
+    letterbox,
+    rect_shape,
+    view_channels,
+)
 
 CARD_KEY = "hsuav_card"
 
@@ -86,31 +102,61 @@ def read_card(path: Path, session=None) -> dict:
 
 
 class OnnxDetector:
-    """One onnxruntime session (CPU, `threads` intra-op threads) and the model's card."""
+    """One onnxruntime session (CPU, `threads` intra-op threads) and the model's card.
 
-    def __init__(self, path, threads: int = 1) -> None:
+    ``size`` is the long side of the input; ``fixed_hw`` the model's fixed (H, W), or None when
+    its height and width are dynamic; ``shape`` "rect" or "square" (module docstring)."""
+
+    def __init__(self, path, threads: int = 1, shape: str = "rect") -> None:
         self.path = Path(path)
+        if shape not in ("rect", "square"):
+            raise DetectorError(f"input shape must be rect or square, got {shape!r}")
+        self.shape = shape
         self.session = _session(self.path, threads)
         self.card = read_card(self.path, self.session)
         inp = self.session.get_inputs()[0]
         self.input_name = inp.name
-        shape = inp.shape
-        if len(shape) != 4 or not all(isinstance(v, int) for v in shape[1:]):
-            raise DetectorError(f"{self.path}: input shape {shape}, expected (batch, C, S, S)")
-        self.channels, self.size = int(shape[1]), int(shape[2])
+        dims = inp.shape
+        spatial = dims[2:] if len(dims) == 4 else []
+        fixed = all(isinstance(v, int) for v in spatial)
+        if not isinstance(dims[1] if len(dims) == 4 else None, int) or (
+            not fixed and any(isinstance(v, int) for v in spatial)
+        ):
+            raise DetectorError(
+                f"{self.path}: input shape {dims}, expected (batch, C, H, W) with H and W both "
+                "fixed or both dynamic"
+            )
+        self.channels = int(dims[1])
+        info = self.card.get("input", {})
+        self.stride = int(info.get("stride", STRIDE))
+        if fixed:
+            self.fixed_hw: tuple[int, int] | None = (int(spatial[0]), int(spatial[1]))
+            self.size = max(self.fixed_hw)
+        else:
+            self.fixed_hw = None
+            self.size = int(info.get("long_side", self.card.get("img", 0)))
+            if self.size <= 0 or self.size % self.stride:
+                raise DetectorError(
+                    f"{self.path}: dynamic input without a long side that is a multiple of "
+                    f"{self.stride} in its card (got {self.size})"
+                )
         self.view = check_view(str(self.card.get("view", "")))
-        from hsuav.trackers.detector.views import view_channels
-
         if view_channels(self.view) != self.channels:
             raise DetectorError(
                 f"{self.path}: the model takes {self.channels} input channels but its view "
                 f"{self.view!r} gives {view_channels(self.view)}"
             )
 
+    def input_hw(self, h0: int, w0: int) -> tuple[int, int]:
+        """The (H, W) input a view image of h0 x w0 pixels is letterboxed to."""
+        if self.fixed_hw is not None:
+            return self.fixed_hw
+        if self.shape == "square":
+            return self.size, self.size
+        return rect_shape(h0, w0, self.size, self.stride)
+
     def check_view(self, view: str) -> None:
         """A DetectorError unless this model was trained on `view` (same channels, same data)."""
-        from hsuav.trackers.detector.views import view_channels
-
         if view_channels(view) != self.channels:
             raise DetectorError(
                 f"{self.path}: model input has {self.channels} channels, view {view!r} gives "
@@ -120,14 +166,14 @@ class OnnxDetector:
             raise DetectorError(f"{self.path}: model trained on view {self.view!r}, not {view!r}")
 
     def run(self, batch: np.ndarray) -> np.ndarray:
-        """(B, C, S, S) float32 -> decoded rows (B, N, 5 + nc)."""
+        """(B, C, H, W) float32 -> decoded rows (B, N, 5 + nc)."""
         return self.session.run(None, {self.input_name: np.ascontiguousarray(batch, np.float32)})[0]
 
     def detect_image(
         self, img: np.ndarray, g: float, conf: float = 0.25, iou: float = 0.45
     ) -> Detections:
         """Detections on one normalised view image (H, W, C) whose grid is g x the cube grid."""
-        canvas, r, pad = letterbox(img, self.size)
+        canvas, r, pad = letterbox(img, self.input_hw(*img.shape[:2]))
         rows = self.run(canvas.transpose(2, 0, 1)[None])[0]
         xyxy, scores = postprocess(rows, conf, iou)
         return Detections(to_source(xyxy, r, pad, g), scores.astype(np.float64))

@@ -12,8 +12,9 @@ ramp tau 2000 updates) is what is validated, saved and exported. ``optimizer="ad
 ``--adam`` (Adam, betas (momentum, 0.999), same groups and schedule; lr0 is then usually 1e-3).
 
 Native-resolution crops (``frame`` > ``img``, ours, data.py): frames are resized to a long side
-of ``frame``, training samples are img x img windows/mosaics of them, and validation, export and
-inference run on the whole frame letterboxed to ``frame`` x ``frame``. The loss gains follow the
+of ``frame``, training samples are img x img windows/mosaics of them, and validation runs on the
+whole frame letterboxed to ``frame`` x ``frame`` (inference after export: rectangular, long side
+``frame``, infer.py). The loss gains follow the
 training input size ``img`` (YOLOv5's obj gain (img/640)^2 keeps the per-cell objectness gradient
 that of a 640 image: BCE is a mean over img^2 / stride^2 cells).
 

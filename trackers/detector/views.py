@@ -85,28 +85,49 @@ def frame_grid_scale(frame, view: str) -> int:
     return grid_scale(view, frame.pan_scale) if frame.pan is not None else 1
 
 
+def frame_view_hw(frame, view: str) -> tuple[int, int]:
+    """(height, width) in pixels of a Frame's view image (the cube grid times the grid scale)."""
+    g = frame_grid_scale(frame, view)
+    return int(frame.cube.shape[0]) * g, int(frame.cube.shape[1]) * g
+
+
 def frame_view(frame, view: str) -> np.ndarray:
     """Normalised view of a hsuav.trackers.base.Frame."""
     return normalise(raw_view(frame.cube, frame.pan, frame.pan_scale, view), view)
 
 
 PAD_VALUE = 114.0 / 255.0  # YOLOv5's grey border
+STRIDE = 32  # the largest stride of the detection heads: input sides are multiples of it
 
 
-def letterbox(img: np.ndarray, size: int) -> tuple[np.ndarray, float, tuple[float, float]]:
-    """Resize (H, W, C) so its long side is `size` (aspect kept), pad to size x size, centred.
+def rect_shape(h0: int, w0: int, long_side: int, stride: int = STRIDE) -> tuple[int, int]:
+    """(H, W) input of a rectangular letterbox (YOLOv5's rectangular inference, detect.py's
+    ``letterbox(auto=True)``): the image resized so its long side is `long_side` (aspect kept,
+    sides rounded as letterbox rounds them), each side then rounded up to a multiple of
+    `stride`. A 512x272 fused frame at 512 gives 288 x 512 (16 rows of padding, not 240)."""
+    r = long_side / max(h0, w0)
+    h, w = max(round(h0 * r), 1), max(round(w0 * r), 1)
+    return -(-h // stride) * stride, -(-w // stride) * stride
 
-    Returns the canvas, the scale r and the padding (dx, dy): canvas = image * r + (dx, dy)."""
+
+def letterbox(
+    img: np.ndarray, size: int | tuple[int, int]
+) -> tuple[np.ndarray, float, tuple[float, float]]:
+    """Resize (H, W, C) by the largest r that fits the canvas (aspect kept), pad, centred.
+
+    `size` is the canvas side (square, size x size) or its (height, width). Returns the canvas,
+    the scale r and the padding (dx, dy): canvas = image * r + (dx, dy)."""
     import cv2
 
+    ch, cw = (size, size) if isinstance(size, int) else (int(size[0]), int(size[1]))
     h0, w0 = img.shape[:2]
-    r = size / max(h0, w0)
+    r = min(ch / h0, cw / w0)
     w, h = max(round(w0 * r), 1), max(round(h0 * r), 1)
     interp = cv2.INTER_AREA if r < 1 else cv2.INTER_LINEAR
     resized = cv2.resize(img, (w, h), interpolation=interp) if (w, h) != (w0, h0) else img
     if resized.ndim == 2:
         resized = resized[..., None]
-    canvas = np.full((size, size, img.shape[2]), PAD_VALUE, np.float32)
-    dx, dy = (size - w) // 2, (size - h) // 2
+    canvas = np.full((ch, cw, img.shape[2]), PAD_VALUE, np.float32)
+    dx, dy = (cw - w) // 2, (ch - h) // 2
     canvas[dy : dy + h, dx : dx + w] = resized
     return canvas, r, (float(dx), float(dy))
