@@ -116,12 +116,9 @@ class OnnxDetector:
         self.card = read_card(self.path, self.session)
         inp = self.session.get_inputs()[0]
         self.input_name = inp.name
-        dims = inp.shape
-        spatial = dims[2:] if len(dims) == 4 else []
-        fixed = all(isinstance(v, int) for v in spatial)
-        if not isinstance(dims[1] if len(dims) == 4 else None, int) or (
-            not fixed and any(isinstance(v, int) for v in spatial)
-        ):
+        dims = inp.shape  # ints for fixed axes, names (or None) for dynamic ones
+        n_fixed = sum(isinstance(v, int) for v in dims[2:])
+        if len(dims) != 4 or not isinstance(dims[1], int) or n_fixed == 1:
             raise DetectorError(
                 f"{self.path}: input shape {dims}, expected (batch, C, H, W) with H and W both "
                 "fixed or both dynamic"
@@ -129,8 +126,8 @@ class OnnxDetector:
         self.channels = int(dims[1])
         info = self.card.get("input", {})
         self.stride = int(info.get("stride", STRIDE))
-        if fixed:
-            self.fixed_hw: tuple[int, int] | None = (int(spatial[0]), int(spatial[1]))
+        if n_fixed == 2:
+            self.fixed_hw: tuple[int, int] | None = (int(dims[2]), int(dims[3]))
             self.size = max(self.fixed_hw)
         else:
             self.fixed_hw = None
