@@ -66,7 +66,11 @@ def latency(model: Path, repeats: int, frames, peers: list[Path]) -> None:
         d = det if path == model else OnnxDetector(path, threads=1)
         shapes = [d.fixed_hw] if d.fixed_hw else [(d.size, d.size)]
         if d.fixed_hw is None:
-            hw = d.input_hw(*frame_hw) if frame_hw else d.card["input"].get("dataset_frame_hw")
+            hw = (
+                d.input_hw(*frame_hw)
+                if frame_hw
+                else d.card.get("input", {}).get("dataset_frame_hw")
+            )
             shapes += [tuple(hw)] if hw and tuple(hw) != shapes[0] else []
         for hw in shapes:
             x = rng.random((1, d.channels, *hw), dtype=np.float32)

@@ -275,30 +275,28 @@ def _fps(meta: dict) -> float | None:
 
 
 def exposure_event_frames(meta: dict, n_frames: int) -> np.ndarray:
-    """Per frame, True inside a saturation event: an exposure step that lengthens the exposure
-    (factor > 1; generator/plan.py applies it from its frame on), for as long as its
-    disturbance lasts: to the sequence's end under ``fixed`` and ``sequence`` AE (it persists),
-    under ``frame`` AE until the exposure is back within SETTLED of the AE's own: the log error
-    ln f falls by (1 - alpha) per frame, alpha = 1 - exp(-1 / (fps settling_s))
-    (generator/camera/exposure.py), so that takes ceil(ln(ln SETTLED / ln f) / ln(1 - alpha))
-    frames after the step. Saturation in these frames is the event's, not the AE's failure."""
+    """Per frame, True inside a saturation event: the sequence's exposure step (generator/plan.py
+    applies the first ``exposure_step`` event, exposure times `factor` from its frame on) when it
+    lengthens the exposure by more than SETTLED, for as long as it lasts: to the sequence's end
+    under ``fixed`` and ``sequence`` AE (it persists), under ``frame`` AE while the exposure is
+    more than SETTLED off the AE's own. The step's frame records the full log error ln f and
+    each AE update removes alpha of it, alpha = 1 - exp(-1 / (fps settling_s))
+    (generator/camera/exposure.py), so frame start + m is off by (1 - alpha)^m ln f: the event
+    is frames start ... start + ceil(n) - 1, n = ln(ln SETTLED / ln f) / ln(1 - alpha).
+    Saturation in these frames is the event's, not the AE's failure."""
     out = np.zeros(n_frames, bool)
+    step = next((e for e in _events(meta) if e.get("type") == "exposure_step"), None)
+    f = float(step.get("params", {}).get("factor", 2.0)) if step else 1.0
+    if f <= SETTLED:
+        return out
     exposure = meta.get("exposure", {})
-    for e in _events(meta):
-        f = float(e.get("params", {}).get("factor", 2.0))
-        if e.get("type") != "exposure_step" or f <= 1.0:
-            continue
-        start, end = int(e["start"]), n_frames
-        fps, settling = _fps(meta), exposure.get("settling_s")
-        if exposure.get("mode") == "frame" and fps and settling:
-            alpha = 1.0 - math.exp(-1.0 / (float(fps) * float(settling)))
-            n = (
-                math.log(math.log(SETTLED) / math.log(f)) / math.log(1.0 - alpha)
-                if f > SETTLED
-                else 0
-            )
-            end = min(start + 1 + max(math.ceil(n), 0), n_frames)
-        out[start:end] = True
+    start, end = int(step["start"]), n_frames
+    fps, settling = _fps(meta), exposure.get("settling_s")
+    if exposure.get("mode") == "frame" and fps and settling:
+        alpha = 1.0 - math.exp(-1.0 / (float(fps) * float(settling)))
+        n = math.log(math.log(SETTLED) / math.log(f)) / math.log(1.0 - alpha)
+        end = min(start + math.ceil(n), n_frames)
+    out[start:end] = True
     return out
 
 
@@ -440,7 +438,10 @@ def summarise(background: str, seqs: list[SequenceRealism]) -> BackgroundRealism
     pcs = [[row[k] for s in seqs for row in s.slope_pcs if k < len(row)] for k in range(N_PCS)]
     lo, hi = NATURAL_SLOPE
     sat = cat("saturated_fraction")
-    quiet = [v for v, event in zip(sat, cat("in_saturation_event"), strict=True) if not event]
+    events = [
+        e for s in seqs for e in (s.in_saturation_event or [False] * len(s.saturated_fraction))
+    ]
+    quiet = [v for v, event in zip(sat, events, strict=True) if not event]
     maxima, over = [], 0
     for s in seqs:
         v = np.asarray(s.speeds_mps, float)

@@ -253,11 +253,33 @@ def _step_meta(mode: str, factor: float, start: int = 2) -> dict:
     }
 
 
+def _ae_off_frames(factor: float, start: int, n_frames: int) -> list[bool]:
+    """Frames whose exposure the real AE loop (frame mode, 25 fps, 0.2 s settling) leaves more
+    than 5 % off its ideal after an exposure step of `factor` at frame `start` (a constant
+    scene, so the ideal never changes)."""
+    from hsuav.generator.camera.exposure import AutoExposure
+
+    film = np.full((8, 8), 1e6)  # electrons per second of exposure, every position
+    ae = AutoExposure("frame", 1e-2, 1000.0, 1.0, fps=25.0, settling_s=0.2)
+    ae.start(film)
+    ideal = ae.exposure()
+    off = []
+    for k in range(n_frames):
+        x = ae.exposure(factor if k >= start else 1.0)
+        off.append(abs(math.log(x / ideal)) > math.log(1.05))
+        ae.update(film, x)
+    return off
+
+
 def test_exposure_step_frames_are_the_saturation_event_until_the_ae_has_corrected_it():
-    """alpha = 1 - exp(-1 / (25 x 0.2)) = 0.1813; a 1.5x step needs
-    ceil(ln(ln 1.05 / ln 1.5) / ln(1 - alpha)) = ceil(10.59) = 11 frames after its own."""
+    """The event is exactly the frames the AE loop itself leaves more than 5 % off: a 1.5x step
+    at frame 2 at 25 fps and 0.2 s settling, frames 2-12 (11 frames)."""
     ev = rl.exposure_event_frames(_step_meta("frame", 1.5), 20)
-    assert ev.tolist() == [False, False] + [True] * 12 + [False] * 6
+    assert ev.tolist() == _ae_off_frames(1.5, 2, 20)
+    assert ev.tolist() == [False, False] + [True] * 11 + [False] * 7
+    assert rl.exposure_event_frames(_step_meta("frame", 4.0), 40).tolist() == _ae_off_frames(
+        4.0, 2, 40
+    )
     # a step that persists (fixed or sequence AE) lasts to the end; a darkening one is none
     assert (
         rl.exposure_event_frames(_step_meta("sequence", 1.5), 8).tolist()
@@ -265,6 +287,12 @@ def test_exposure_step_frames_are_the_saturation_event_until_the_ae_has_correcte
     )
     assert not rl.exposure_event_frames(_step_meta("frame", 0.5), 8).any()
     assert not rl.exposure_event_frames({"world": {"plan": {"events": []}}}, 8).any()
+    # only the first step counts, as generator/plan.py applies only the first
+    two = _step_meta("sequence", 1.5, start=5)
+    two["world"]["plan"]["events"].append(
+        _step_meta("sequence", 3.0, 1)["world"]["plan"]["events"][0]
+    )
+    assert rl.exposure_event_frames(two, 8).tolist() == [False] * 5 + [True] * 3
 
 
 def test_saturation_outside_events_leaves_the_step_frames_out(tmp_path):

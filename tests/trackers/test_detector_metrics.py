@@ -100,7 +100,9 @@ def test_known_answers():
 def test_report_groups():
     rep = report(_random_images(3))
     assert set(rep["background"]) == {"a", "b"}
-    assert set(rep["size"]) == {"<8px", "8-16px", "16-32px", ">=32px"}
+    assert list(rep["size"]) == ["<8px", "8-16px", "16-32px", ">=32px", ">=8px"]
+    pooled = sum(rep["size"][k]["n_gt"] for k in ("8-16px", "16-32px", ">=32px"))
+    assert rep["size"][">=8px"]["n_gt"] == pooled
     assert sum(v["n_gt"] for v in rep["background"].values()) == rep["overall"]["n_gt"]
 
 

@@ -88,7 +88,9 @@ def test_rect_export_round_trip(tiny):
     assert card["input"]["stride"] == 32
     # the tiny frames are 34x64 at the long side: 34 rows round up to 64, the check's shape
     assert card["input"]["dataset_frame_hw"] == [64, 64]
-    assert card["export"]["inputs"] == [[3, 3, 64, 64]]
+    # ... and the check also runs a wide input (rect_shape(32, 64, 64)): a dynamic model runs at
+    # every frame's aspect, so the export is never checked at a square shape only
+    assert card["export"]["inputs"] == [[3, 3, 64, 64], [2, 3, 32, 64]]
     det = OnnxDetector(onnx_path)
     assert det.fixed_hw is None and det.size == 64
     img = _frame_image()

@@ -89,8 +89,12 @@ def _check_batches(
     rng = np.random.default_rng(0)
     if not batches:
         batches.append(rng.random((2, c, *shape), dtype=np.float32))
-    if fixed_hw is None and shape != (s, s):
-        batches.append(rng.random((2, c, s, s), dtype=np.float32))
+    if fixed_hw is None:
+        # a dynamic model runs at every frame's own aspect: check a square and a wide input
+        # whichever the dataset gave (without it only noise at (s, s) would be checked)
+        for hw in ((s, s), rect_shape(s // 2, s, s)):
+            if hw != shape:
+                batches.append(rng.random((2, c, *hw), dtype=np.float32))
     return batches, frame_hw
 
 

@@ -29,6 +29,7 @@ SIZE_BANDS = {
     "16-32px": (16.0, 32.0),
     ">=32px": (32.0, 1e5),
 }
+POOLED_BANDS = {">=8px": (8.0, 1e5)}  # issue 14's goal band, reported after the partition
 
 
 @dataclass
@@ -134,11 +135,11 @@ def summarise(images: list[ImageResult], max_dets: int = 100) -> dict:
 
 
 def report(images: list[ImageResult], group_by: str = "background") -> dict:
-    """Overall, per `group_by` tag and per size band (SIZE_BANDS) summaries."""
+    """Overall, per `group_by` tag and per size band (SIZE_BANDS, then POOLED_BANDS) summaries."""
     out = {"overall": summarise(images), group_by: {}, "size": {}}
     for tag in sorted({im.tags.get(group_by, "") for im in images}):
         out[group_by][tag] = summarise([im for im in images if im.tags.get(group_by, "") == tag])
-    for name, (lo, hi) in SIZE_BANDS.items():
+    for name, (lo, hi) in (SIZE_BANDS | POOLED_BANDS).items():
         ap, op = average_precision(images, area_rng=(lo * lo, hi * hi))
         n = sum(
             int(((g[:, 2] * g[:, 3] >= lo * lo) & (g[:, 2] * g[:, 3] <= hi * hi)).sum())
