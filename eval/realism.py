@@ -280,8 +280,8 @@ def exposure_event_frames(meta: dict, n_frames: int) -> np.ndarray:
     lengthens the exposure by more than SETTLED, for as long as it lasts: to the sequence's end
     under ``fixed`` and ``sequence`` AE (it persists), under ``frame`` AE while the exposure is
     more than SETTLED off the AE's own. The step's frame records the full log error ln f and
-    each AE update removes alpha of it, alpha = 1 - exp(-1 / (fps settling_s))
-    (generator/camera/exposure.py), so frame start + m is off by (1 - alpha)^m ln f: the event
+    each AE update removes alpha of it (hsuav.generator.camera.exposure.lag_alpha), so
+    frame start + m is off by (1 - alpha)^m ln f: the event
     is frames start ... start + ceil(n) - 1, n = ln(ln SETTLED / ln f) / ln(1 - alpha).
     Saturation in these frames is the event's, not the AE's failure."""
     out = np.zeros(n_frames, bool)
@@ -293,7 +293,9 @@ def exposure_event_frames(meta: dict, n_frames: int) -> np.ndarray:
     start, end = int(step["start"]), n_frames
     fps, settling = _fps(meta), exposure.get("settling_s")
     if exposure.get("mode") == "frame" and fps and settling:
-        alpha = 1.0 - math.exp(-1.0 / (float(fps) * float(settling)))
+        from hsuav.generator.camera.exposure import lag_alpha
+
+        alpha = lag_alpha(float(fps), float(settling))
         n = math.log(math.log(SETTLED) / math.log(f)) / math.log(1.0 - alpha)
         end = min(start + math.ceil(n), n_frames)
     out[start:end] = True

@@ -105,6 +105,12 @@ def ideal_exposure(
     return float(min(max(exposure_s * target * saturation_dn / level_dn, lo), hi))
 
 
+def lag_alpha(fps: float, settling_s: float) -> float:
+    """Fraction of the log-exposure error the ``frame`` AE corrects per frame: the first-order
+    lag of time constant `settling_s` sampled at `fps` (module docstring)."""
+    return 1.0 - math.exp(-1.0 / (fps * settling_s))
+
+
 @dataclass
 class AutoExposure:
     """The AE loop of one sequence. Exposures are actual exposure times in seconds; the
@@ -126,7 +132,7 @@ class AutoExposure:
     @property
     def alpha(self) -> float:
         """Fraction of the log-exposure error corrected per frame."""
-        return 1.0 - math.exp(-1.0 / (self.fps * self.settling_s))
+        return lag_alpha(self.fps, self.settling_s)
 
     def _ideal(self, electrons_per_s: np.ndarray) -> float:
         """Ideal exposure from electrons per second of exposure (noise-free, per position)."""
