@@ -8,9 +8,11 @@ For each background, preset and sequence seed, one lit frame (hsuav.generator.fr
 scene_noise: a quadcopter in view, events off) is rendered twice with different seeds; MC std /
 sensor std per pixel through the correction matrix (hsuav.generator.camera.render_noise) gives
 the median and 95th percentile per virtual band (the worst band's p95 is the budget figure)
-and for the pan. Presets with the still-background control variate report two modes: 'moving'
-(plain: a panning, tracking or shaking camera) and 'still' (clean background once per camera
-pose, amortised over --sequence-frames frames). Seconds are per frame; without --warm the timed
+and for the pan. Presets with the still-background control variate report three modes:
+'moving' (plain: a tracking camera), 'still' (clean background once per camera pose, amortised
+over --sequence-frames frames) and 'shifted' (a frame in the middle of a pan with tripod shake:
+the control variate at an image shift, its clean background over the pan's window, amortised
+likewise). Seconds are per frame; without --warm the timed
 draw of a new scene includes one kernel compile (steady_moving_s), with it moving frames are
 timed with compiled kernels.
 The paper mix weights the modes by the share of still-camera frames in datasets/paper.yaml's
@@ -30,8 +32,9 @@ BGS = ("building", "tile", "glass", "sky", "wood")
 
 
 def still_share(config: str = "datasets/paper.yaml") -> tuple[float, int]:
-    """(share of frames whose camera holds still, total frames) of a config's plans: camera
-    jitter and tracking move every frame, a pan moves the frames of its window. Counted on the
+    """(share of frames rendered through the control variate, total frames) of a config's
+    plans: every frame but those of tracking sequences (camera_track turns the boresight
+    every frame; pans and jitter are image shifts of one pose, CameraPointing). Counted on the
     plans as drawn (planner.plan_dataset), without the visibility check, which would ray-cast
     every sequence of the config first (a redrawn sequence's events may differ). The frames
     this benchmark renders are noise_world's, which are checked."""
@@ -40,14 +43,8 @@ def still_share(config: str = "datasets/paper.yaml") -> tuple[float, int]:
 
     still = total = 0
     for p in plan_dataset(load_dataset(config)):
-        types = {e.type for e in p.events}
-        moving = np.zeros(p.frames, dtype=bool)
-        if types & {"camera_jitter", "camera_track"}:
-            moving[:] = True
-        for e in p.events:
-            if e.type == "camera_pan":
-                moving[e.start : e.end + 1] = True
-        still += int((~moving).sum())
+        if "camera_track" not in {e.type for e in p.events}:
+            still += p.frames
         total += p.frames
     return still / total, total
 
@@ -103,7 +100,8 @@ def main() -> None:
     bgs = args.backgrounds.split(",")
     share, paper_frames = still_share()
     print(f"{w}x{h}, {mi.variant()}, {args.seeds} sequences per background and preset; "
-          f"still-camera share of datasets/paper.yaml frames: {share:.1%}")  # fmt: skip
+          "control-variate share (still, pan, jitter) of datasets/paper.yaml frames: "
+          f"{share:.1%}")  # fmt: skip
     head = (f"{'background':<10}{'preset':<9}{'seed':>5} {'mode':<7}{'bands med':>10}"
             f"{'bands p95':>10}{'pan med':>9}{'pan p95':>9}{'s/frame':>9}  budget")  # fmt: skip
     print(head, flush=True)
@@ -139,23 +137,29 @@ def main() -> None:
         bp, pp = (max(r[k] for r in rs) for k in ("bands_p95", "pan_p95"))
         print(f"{bg:<10}{name:<9}{mode:<7}{bm:>10.3f}{bp:>10.3f}{pm:>9.3f}{pp:>9.3f}"
               f"{np.mean(spf[(name, mode, bg)]):>9.2f}")  # fmt: skip
-    print("\nseconds per frame averaged over the backgrounds (paper mix: modes weighted by the "
-          "still share; x legacy, x default: times faster than those, paper mix)")  # fmt: skip
-    print(f"{'preset':<9}{'moving':>9}{'still':>9}{'paper mix':>11}{'x legacy':>10}"
+    print("\nseconds per frame averaged over the backgrounds (paper mix: moving and control-"
+          "variate frames (cv: mean of still and shifted) weighted by the control-variate share; "
+          "x legacy, x default: times faster than those, paper mix)")  # fmt: skip
+    print(f"{'preset':<9}{'moving':>9}{'cv':>9}{'paper mix':>11}{'x legacy':>10}"
           f"{'x default':>11}{'worst p95':>11}{'paper.yaml h':>14}")  # fmt: skip
 
     def mean_spf(name: str, mode: str) -> float | None:
         v = [np.mean(spf[(name, mode, bg)]) for bg in bgs if (name, mode, bg) in spf]
         return float(np.mean(v)) if v else None
 
+    def cv_spf(name: str) -> float | None:
+        """Control-variate frames: the mean of the still and shifted modes measured."""
+        v = [x for x in (mean_spf(name, "still"), mean_spf(name, "shifted")) if x is not None]
+        return float(np.mean(v)) if v else None
+
     def mix(name: str) -> float:
-        mov, sti = mean_spf(name, "moving"), mean_spf(name, "still")
+        mov, sti = mean_spf(name, "moving"), cv_spf(name)
         return mov if sti is None else share * sti + (1 - share) * mov
 
     base = mix("legacy") if "legacy" in presets else None
     base_default = mix("default") if "default" in presets else None
     for name in presets:
-        mov, sti = mean_spf(name, "moving"), mean_spf(name, "still")
+        mov, sti = mean_spf(name, "moving"), cv_spf(name)
         m = mix(name)
         wp = max(v for k, v in worst.items() if k[0] == name)
         speed = f"{base / m:>10.2f}" if base else f"{'':>10}"

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from hsuav.generator.camera import render_noise
+from hsuav.generator.plan import MIN_STILL
 from hsuav.generator.static_background import pose_key
 
 
@@ -50,7 +51,8 @@ def render_frame(
             if key is None:
                 film, diff = r.render(kind, si, m), None
             else:
-                film, diff = world.static.render(kind, si, key, m, clean_seed=seed)
+                shift = world.pointing.image_shift(t)
+                film, diff = world.static.render(kind, si, key, m, clean_seed=seed, shift=shift)
             if kind == "pan":
                 film = film[..., 0]
                 diff = diff[..., 0] if diff is not None else None
@@ -122,13 +124,35 @@ def noise_record(quality, measured: dict[str, dict], counts: dict[str, int]) -> 
     }
 
 
-def noise_world(mi, background: str, quality, width: int = 409, height: int = 217, seed: int = 7):
+SHIFTED_EVENTS = (
+    {"type": "camera_pan", "start": 0, "end": 7, "params": {"yaw_fov": 0.3, "pitch_fov": 0.1}},
+    {"type": "camera_jitter", "start": 0, "end": 7},
+)
+"""The 'shifted' noise check's camera: a pan by 0.3 x 0.1 fields of view over the MIN_STILL
+frames with tripod shake (the planner draws pans of 0.2-0.5 x up to 0.15 fields of view)."""
+
+
+def noise_world(
+    mi,
+    background: str,
+    quality,
+    width: int = 409,
+    height: int = 217,
+    seed: int = 7,
+    events: tuple[dict, ...] = (),
+):
     """The World of the noise checks: one MIN_STILL-frame sequence of a packaged background
     spec at width x height (focal lengths scaled so the field of view is the full-size one),
-    events off, a quadcopter in view (planner.shown: a seed whose scene hides it, as seed 7 does
-    at 40x22 on tile, is replaced by the next seed that shows it)."""
+    `events` only (default none), a quadcopter in view (planner.shown: a seed whose scene hides
+    it, as seed 7 does at 40x22 on tile, is replaced by the next seed that shows it)."""
     from hsuav.generator.planner import shown
-    from hsuav.generator.specs import CameraSpec, DatasetSpec, SequencePlan, load_background
+    from hsuav.generator.specs import (
+        CameraSpec,
+        DatasetSpec,
+        Event,
+        SequencePlan,
+        load_background,
+    )
     from hsuav.generator.world import MIN_STILL, World
 
     spec = DatasetSpec(
@@ -143,7 +167,7 @@ def noise_world(mi, background: str, quality, width: int = 409, height: int = 21
     )
     plan = SequencePlan(
         id=f"noise_{background}", background=background, frames=MIN_STILL, seed=seed,
-        uav_type="quadcopter",
+        uav_type="quadcopter", events=[Event(**e) for e in events],
     )  # fmt: skip
     bg_spec = load_background(f"backgrounds/{background}.yaml")
     return World(mi, shown(plan, spec, bg_spec, redraw="seed"), spec, bg_spec, quality)
@@ -159,30 +183,36 @@ def scene_noise(
     modes: tuple[str, ...] | None = None,
 ) -> dict[str, dict]:
     """Render noise and cost of one lit frame of `background` (noise_world) at `quality`, per
-    mode: 'moving' (plain, as a panning or shaking camera renders) and, for presets with a
-    still-background control variate, 'still'. Each entry: NoiseRatio.to_dict() plus
-    'frame_s' (seconds per frame, kernels compiled) and for 'still' 'clean_background_s' (the
-    once-per-pose clean render)."""
+    mode: 'moving' (plain, as a tracking camera renders) and, for presets with a
+    still-background control variate, 'still' (a still camera) and 'shifted' (a frame in the
+    middle of a pan with tripod shake, SHIFTED_EVENTS: the control variate at an image shift,
+    its clean background over the pan's whole window). Each entry: NoiseRatio.to_dict() plus
+    'frame_s' (seconds per frame, kernels compiled), 'shift_px' (the frame's image shift) and
+    for 'still' and 'shifted' 'clean_background_s' (the once-per-pose clean render)."""
     import time
 
     world = noise_world(mi, background, quality, width, height, seed)
     if modes is None:
-        modes = ("moving", "still") if world.static is not None else ("moving",)
+        modes = ("moving", "still", "shifted") if world.static is not None else ("moving",)
     out: dict[str, dict] = {}
-    times = world.subframe_times(0)
     for mode in modes:
-        still = mode == "still"
-        extra = {}
+        still = mode != "moving"
+        w, k = world, 0
+        if mode == "shifted":
+            w = noise_world(mi, background, quality, width, height, seed, SHIFTED_EVENTS)
+            k = MIN_STILL // 2
+        times = w.subframe_times(k)
+        extra = {"shift_px": list(w.pointing.image_shift(times[0]))}
         if still:
             t0 = time.perf_counter()
-            world.apply(times[0], 0)
-            world.static.prepare(world.still_keys[0], ("cube", "pan"), seed)
+            w.apply(times[0], k)
+            w.static.prepare(w.still_keys[k], ("cube", "pan"), seed)
             extra["clean_background_s"] = time.perf_counter() - t0
-        films = render_frame(world, 0, times, seed, ("cube", "pan"), 0, still=still)
+        films = render_frame(w, k, times, seed, ("cube", "pan"), 0, still=still)
         t0 = time.perf_counter()
-        other = render_frame(world, 0, times, seed, ("cube", "pan"), 1, still=still)
+        other = render_frame(w, k, times, seed, ("cube", "pan"), 1, still=still)
         frame_s = time.perf_counter() - t0  # the second draw: kernels already compiled
-        res = measure_noise(world, 0, times, seed, ("cube", "pan"), films, still, other)
+        res = measure_noise(w, k, times, seed, ("cube", "pan"), films, still, other)
         res["frame_s"] = frame_s
         out[mode] = {**res, **extra}
     return out

@@ -52,7 +52,12 @@ from hsuav.identity import IdentityError
 # quarter of the samples; an independent-sampler sub-frame renders >= 1 sample; background
 # sub-streams (clutter, pane interiors, skyline, horizon, understorey) spawn from the layout
 # stream; the building view's street, parked cars, rainwater goods, street trees and town.
-OUTPUT_VERSION = 5
+# 6, session 8: camera pans and tripod jitter are an image shift of the sensor (principal-point
+# offset in 0.5-px steps, CameraPointing.image_shift) instead of a turn of the boresight, so
+# ground truth of pan and jitter sequences moves with the new model; their frames take the
+# clean-background control variate (default/high), its clean background rendered once over
+# the pan's whole window (super-resolved 2x2 on the cube where a shift is a half pixel).
+OUTPUT_VERSION = 6
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 
 

@@ -19,9 +19,10 @@ Events (hsuav.generator.specs.Event) and how they act:
                   RenderQuality.subframe_spp samples)
   leave_view      the path leaves the frame during the window and comes back
   distractor      a second UAV near the target's path, or a few birds crossing near it
-  camera_pan      the boresight turns by (yaw_fov, pitch_fov) fields of view over the window
+  camera_pan      the view turns by (yaw_fov, pitch_fov) fields of view over the window, as an
+                  image shift (hsuav.generator.trajectory.CameraPointing)
   camera_track    the operator follows the target with a 0.4 s lag
-  camera_jitter   tripod shake, 0.3 px rms per frame
+  camera_jitter   tripod shake, 0.3 px rms per frame, an image shift in 0.5-px steps
   hover, dash, approach   shape the trajectory (hsuav.generator.trajectory.plan_waypoints)
 """
 
@@ -196,6 +197,7 @@ class ScenePlan:
             seed=seed,
             fps=self.fps,
             track_traj=traj if _event(ev, "camera_track") else None,
+            focal_px=(cs.width / 2.0) / math.tan(self.hfov / 2.0),
         )
 
         # --- exposure, illumination, blur -----------------------------------------------------
@@ -354,6 +356,20 @@ class ScenePlan:
             counts[key] = counts.get(key, 0) + 1
         return {k: key for k, key in keys.items() if counts[key] >= MIN_STILL}
 
+    def shift_windows(self) -> dict[tuple, tuple[float, float, float, float]]:
+        """{still pose key: (x0, y0, x1, y1)}: the band-grid pixel window that covers the frame
+        at every image shift its frames take (every sub-frame), in the unshifted frame's pixel
+        coordinates (x0 <= 0, x1 >= width): what its clean background must cover."""
+        cfg = self.cam.config
+        out: dict[tuple, tuple[float, float, float, float]] = {}
+        for k, key in self.still_keys.items():
+            for t in self.subframe_times(k):
+                dx, dy = self.pointing.image_shift(t)
+                x0, y0, x1, y1 = out.get(key, (0.0, 0.0, float(cfg.width), float(cfg.height)))
+                out[key] = (min(x0, dx), min(y0, dy), max(x1, cfg.width + dx),
+                            max(y1, cfg.height + dy))  # fmt: skip
+        return out
+
     def frame_time(self, k: int) -> float:
         return k / self.fps
 
@@ -374,14 +390,17 @@ class ScenePlan:
     def projector(self, t: float) -> PinholeProjector:
         origin, target, up = self.pointing.look_at(t)
         cfg = self.cam.config
-        return PinholeProjector(origin, target, up, self.cam.fov_x_deg, cfg.width, cfg.height)
+        return PinholeProjector(
+            origin, target, up, self.cam.fov_x_deg, cfg.width, cfg.height,
+            self.pointing.image_shift(t),
+        )  # fmt: skip
 
     def event_flags(self, k: int, target_box, distractor_boxes) -> dict[str, bool]:
         """IV, CM and BC for frame k by the rules in hsuav.generator.frame_truth."""
         iv = self.sun_factor[k] < 0.9 or any(
             0 <= k - s < 10 for s in np.flatnonzero(np.diff(self.exposure_factor)) + 1
         )
-        cm = self.pointing.moving(self.frame_time(k), 1.0 / self.fps, 0.5 * self.cam.ifov_rad)
+        cm = self.pointing.moving(self.frame_time(k), 1.0 / self.fps, 0.5)
         bc = False
         if target_box is not None:
             reach = 3.0 * max(target_box.w, target_box.h, 1.0)

@@ -4,7 +4,9 @@ Mitsuba's look_at builds camera axes left = normalize(up x dir), up' = dir x lef
 image x grows opposite to `left` (to the right), image y opposite to up' (downwards). With the
 horizontal field of view fov_x over W pixels, f = (W / 2) / tan(fov_x / 2) and a point at
 camera coordinates (xc, yc, zc) lands at u = W/2 - f xc / zc, v = H/2 - f yc / zc, in continuous
-0-based pixel coordinates (hsuav.boxes). Checked against rendered masks in tests.
+0-based pixel coordinates (hsuav.boxes). A sensor shift (dx, dy) pixels (Mitsuba's
+principal_point_offset = (dx / W, dy / H); hsuav.generator.trajectory.CameraPointing.image_shift)
+moves the window over the image plane: u - dx, v - dy. Checked against rendered masks in tests.
 """
 
 from __future__ import annotations
@@ -17,7 +19,16 @@ from hsuav.boxes import Box
 
 
 class PinholeProjector:
-    def __init__(self, origin, target, up, fov_x_deg: float, width: int, height: int) -> None:
+    def __init__(
+        self,
+        origin,
+        target,
+        up,
+        fov_x_deg: float,
+        width: int,
+        height: int,
+        shift: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
         o, t, u = (np.asarray(v, dtype=np.float64) for v in (origin, target, up))
         d = t - o
         d /= np.linalg.norm(d)
@@ -27,6 +38,7 @@ class PinholeProjector:
         self.origin = o
         self.width, self.height = width, height
         self.f = (width / 2.0) / math.tan(math.radians(fov_x_deg) / 2.0)
+        self.shift = (float(shift[0]), float(shift[1]))
 
     def camera_coords(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points, dtype=np.float64) - self.origin) @ self.axes.T
@@ -36,7 +48,10 @@ class PinholeProjector:
         pc = self.camera_coords(points)
         z = np.where(pc[:, 2] > 1e-9, pc[:, 2], np.nan)
         return np.stack(
-            [self.width / 2.0 - self.f * pc[:, 0] / z, self.height / 2.0 - self.f * pc[:, 1] / z],
+            [
+                self.width / 2.0 - self.shift[0] - self.f * pc[:, 0] / z,
+                self.height / 2.0 - self.shift[1] - self.f * pc[:, 1] / z,
+            ],
             axis=1,
         )
 

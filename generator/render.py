@@ -32,7 +32,7 @@ DESIGN.md; the ray cast is exact and needs no film).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -147,7 +147,7 @@ class RenderQuality(BaseModel):
             counts |= {f"{f} / still_divisor": getattr(self, f) // self.still_divisor
                        for f in SPP_FIELDS if getattr(self, f)}  # fmt: skip
             counts["background_spp"] = self.background_spp
-            counts["background_spp / 4 (pan)"] = self.background_spp // 4
+            counts["background_spp / 4 (pan; cube on a half-pixel grid)"] = self.background_spp // 4
         for what, n in counts.items():
             try:
                 check_count(self.sampler, n, f"render quality '{self.name}' {what}")
@@ -230,9 +230,13 @@ QUALITY_NAMES = tuple(PRESETS)
 
 @dataclass
 class CameraPose:
+    """Mitsuba look_at pose (world metres) and the sensor's image shift (band-grid pixels,
+    +x right, +y down: hsuav.generator.trajectory.CameraPointing.image_shift)."""
+
     origin: tuple[float, float, float]
     target: tuple[float, float, float]
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    shift: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass
@@ -267,11 +271,23 @@ class Lights:
         return out
 
 
-def _perspective(mi, cam: SpectralCamera, pose: CameraPose, film: dict, sampler: dict) -> dict:
+def principal_point(cam: SpectralCamera, shift) -> tuple[float, float]:
+    """Mitsuba's principal_point_offset (fractions of the film's width and height) of an image
+    shift of (dx, dy) band-grid pixels: the film position (u, v) samples the unshifted film's
+    (u + dx / W, v + dy / H). One fraction serves every film of the pose (cube, pan, hires)."""
+    return float(shift[0]) / cam.config.width, float(shift[1]) / cam.config.height
+
+
+def _perspective(
+    mi, cam: SpectralCamera, pose: CameraPose, film: dict, sampler: dict, fov_x_deg=None
+) -> dict:
+    ppx, ppy = principal_point(cam, pose.shift)
     return {
         "type": "perspective",
-        "fov": cam.fov_x_deg,
+        "fov": cam.fov_x_deg if fov_x_deg is None else fov_x_deg,
         "fov_axis": "x",
+        "principal_point_offset_x": ppx,
+        "principal_point_offset_y": ppy,
         "near_clip": 0.05,
         "far_clip": 1e5,
         "to_world": look_at(mi, pose.origin, pose.target, pose.up),
@@ -323,6 +339,42 @@ def pan_film(cam: SpectralCamera) -> dict:
 
 
 FILMS = {"cube": cube_film, "pan": pan_film, "hires": hires_film}
+
+
+def window_sensor(
+    mi,
+    cam: SpectralCamera,
+    pose: CameraPose,
+    kind: str,
+    window: tuple[float, float, float, float],
+    per_px: int,
+    sampler: str,
+    spp: int,
+) -> dict:
+    """A sensor of film `kind` that sees the band-grid pixel window (x0, y0, x1, y1) of `pose`
+    (its unshifted frame's pixel coordinates; window edges times `per_px` must be integers) at
+    `per_px` film pixels per band-grid pixel. Same optical axis, same image plane: its film
+    pixel (i, j) covers band-grid [x0 + i / per_px, x0 + (i + 1) / per_px) x [y0 + j / per_px,
+    ...), so with box reconstruction filters a block of it integrates exactly what a pixel of
+    a shifted frame integrates (static_background). The fov scales by tan, the principal point
+    moves to the window's centre."""
+    import math
+
+    x0, y0, x1, y1 = (float(v) for v in window)
+    w, h = x1 - x0, y1 - y0
+    cols, rows = round(w * per_px), round(h * per_px)
+    if abs(cols - w * per_px) > 1e-9 or abs(rows - h * per_px) > 1e-9:
+        raise ValueError(f"window {window} is not on a 1/{per_px}-pixel grid")
+    check_count(sampler, spp, f"{kind} window sensor")
+    cfg = cam.config
+    fov = 2.0 * math.degrees(math.atan(math.tan(math.radians(cam.fov_x_deg) / 2.0) * w / cfg.width))
+    film = FILMS[kind](cam)
+    film["width"], film["height"] = cols, rows
+    centre = replace(pose, shift=(0.0, 0.0))
+    d = _perspective(mi, cam, centre, film, {"type": sampler, "sample_count": max(spp, 1)}, fov)
+    d["principal_point_offset_x"] = ((x0 + x1) / 2.0 - cfg.width / 2.0) / w
+    d["principal_point_offset_y"] = ((y0 + y1) / 2.0 - cfg.height / 2.0) / h
+    return d
 
 
 def sensor(mi, cam: SpectralCamera, pose: CameraPose, kind: str, sampler: str, spp: int) -> dict:
@@ -454,12 +506,16 @@ class SceneRenderer:
         )
 
     # -- moving things -------------------------------------------------------------------------
-    def set_camera(self, origin, target, up=(0.0, 0.0, 1.0)) -> None:
-        """Point every sensor of every pass."""
+    def set_camera(self, origin, target, up=(0.0, 0.0, 1.0), shift=(0.0, 0.0)) -> None:
+        """Point every sensor of every pass; `shift`: the image shift, band-grid pixels
+        (CameraPose.shift)."""
         tf = look_at(self.mi, origin, target, up)
+        ppx, ppy = principal_point(self.cam, shift)
         for params in self.params.values():
             for kind in self.sensor_kinds:
                 params[f"{kind}.to_world"] = tf
+                params[f"{kind}.principal_point_offset_x"] = ppx
+                params[f"{kind}.principal_point_offset_y"] = ppy
 
     def set_vertices(self, shape: str, vertices: np.ndarray) -> None:
         values = self.mi.Float(np.ascontiguousarray(vertices, dtype=np.float32).ravel())
@@ -485,10 +541,13 @@ class SceneRenderer:
     def pass_names(self) -> tuple[str, ...]:
         return tuple(self.scenes)
 
-    def render_pass(self, kind: str, which: str, seed: int, spp: int | None = None) -> np.ndarray:
+    def render_pass(
+        self, kind: str, which: str, seed: int, spp: int | None = None, sensor=None
+    ) -> np.ndarray:
         """Film of sensor `kind` lit by light pass `which` at the pass's count or at `spp`
         (motion-blur sub-frames and control-variate frames: RenderQuality.subframe_spp),
-        unscaled, float32 (H, W, C)."""
+        unscaled, float32 (H, W, C). `sensor`: a loaded Mitsuba sensor of that film kind to
+        use instead of the scene's own (a clean background's window_sensor)."""
         n = spp if spp is not None else self.quality.passes(kind)[which]
         if n < 1:  # mi.render(spp=0) silently renders the sensor's own count
             raise QualityError(f"{kind} {which} pass at {n} spp: a render needs >= 1 sample")
@@ -497,7 +556,7 @@ class SceneRenderer:
         return np.array(
             self.mi.render(
                 self.scenes[which],
-                sensor=self.sensors[which][kind],
+                sensor=self.sensors[which][kind] if sensor is None else sensor,
                 seed=seed if self.quality.pass_seeds == "common" else pass_seed(seed, index),
                 spp=n,
             ),

@@ -16,6 +16,19 @@ and reflection pixels keep the low-sample difference (tests/generator/test_rende
 the control variate with coefficient 1 by common random numbers (Kalos & Whitlock, Monte Carlo
 Methods, 2nd ed., 2008, section 4.3).
 
+Pans and tripod shake keep the pose and shift the sensor in the image plane
+(hsuav.generator.trajectory.CameraPointing.image_shift, multiples of SHIFT_QUANTUM_PX). The
+clean background of a pose is therefore rendered once over the window that every shift of its
+frames covers (plan.ScenePlan.shift_windows), on a grid fine enough that each shifted frame
+pixel is a whole block of it (render.window_sensor: `per_px` film pixels per band-grid pixel,
+with F x F sub-pixels per pixel of the sensor kind, F = 2 only when a shift is a half pixel of
+that kind's grid). With box reconstruction filters a film pixel is the mean over its footprint,
+so the mean of a block is an unbiased estimate of exactly the shifted pixel: B_hi(shift) and
+B_lo(shift) estimate the same value and the control variate stays unbiased. The samples per
+block are the samples per pixel of an unshifted clean background (background_spp / F^2 per
+sub-pixel; ldsampler keeps its wavelength strata at 64 per cube sub-pixel: building 160x88,
+729 nm position channel MC CV 1.0 % at 4 x 64 and at 1 x 256, RenderQuality.subframe_spp).
+
 B_hi is rendered as two halves with different seeds, so its remaining noise is known: the half
 difference D_hi = (h1 - h2) / 2 has the variance of B_hi.
 """
@@ -27,7 +40,17 @@ from typing import Any
 
 import numpy as np
 
-from hsuav.generator.render import HONOURED, CameraPose, Lights, SceneRenderer
+from hsuav.generator.render import (
+    HONOURED,
+    CameraPose,
+    Lights,
+    QualityError,
+    SceneRenderer,
+    check_count,
+    window_sensor,
+)
+
+Window = tuple[float, float, float, float]
 
 
 def background_spp(quality, kind: str) -> int:
@@ -63,8 +86,14 @@ class StaticBackground:
         lights: Lights,
         shapes: dict[str, Any],
         moving: list[str],
+        windows: dict[tuple, Window] | None = None,
     ) -> None:
+        """`windows`: {pose key: band-grid window its frames' image shifts cover}
+        (ScenePlan.shift_windows); a pose without one covers the frame."""
+        self.mi = mi
         self.full = full
+        self.windows = dict(windows or {})
+        self._sensors: dict[tuple, tuple[Any, int]] = {}
         static = {k: v for k, v in shapes.items() if k not in set(moving)}
         # the movers' own glowing parts (position lights) move with them: not background
         lights = replace(lights, glow={k: v for k, v in lights.glow.items() if k not in moving})
@@ -73,32 +102,89 @@ class StaticBackground:
             hires="hires" in full.sensor_kinds,
         )  # fmt: skip
         self._clean: dict[tuple, dict[tuple[str, str], tuple[np.ndarray, np.ndarray]]] = {}
-        self._at: tuple | None = None
+        self._at: tuple | None = None  # (pose key, shift) the background renderer is at
 
-    def _point(self, key: tuple) -> None:
-        if self._at != key:
-            self.background.set_camera(key[:3], key[3:6], key[6:])
+    def _point(self, key: tuple, shift=(0.0, 0.0)) -> None:
+        at = (key, tuple(float(v) for v in shift))
+        if self._at != at:
+            self.background.set_camera(key[:3], key[3:6], key[6:], shift)
             self.background.commit()
-            self._at = key
+            self._at = at
+
+    def window(self, key: tuple) -> Window:
+        """The band-grid window pose `key`'s clean background covers (default: the frame)."""
+        cfg = self.full.cam.config
+        return self.windows.get(key, (0.0, 0.0, float(cfg.width), float(cfg.height)))
+
+    def grid(self, key: tuple, kind: str) -> tuple[int, int]:
+        """(per_px, F): film pixels per band-grid pixel of pose `key`'s clean background of
+        `kind`, and sub-pixels per axis per pixel of that kind (1, or 2 when a window edge, hence
+        some shift, falls on a half pixel of the kind's grid)."""
+        scale = 1 if kind == "cube" else self.full.cam.config.pan_scale
+        on_grid = all(float(v * scale).is_integer() for v in self.window(key))
+        sub = 1 if on_grid else 2
+        return scale * sub, sub
+
+    def _window_sensor(self, key: tuple, kind: str):
+        if (key, kind) not in self._sensors:
+            per_px, sub = self.grid(key, kind)
+            q = self.full.quality
+            spp = background_spp(q, kind) // sub**2
+            what = f"clean background of {kind} on a 1/{sub}-pixel grid"
+            if spp < 1 or not HONOURED[q.sampler](spp):
+                raise QualityError(
+                    f"render quality '{q.name}': {what} needs background_spp / {sub**2} "
+                    f"samples per sub-pixel, {spp} is not a count {q.sampler} renders exactly"
+                )
+            pose = CameraPose(key[:3], key[3:6], key[6:])
+            d = window_sensor(self.mi, self.full.cam, pose, kind, self.window(key), per_px,
+                              q.sampler, check_count(q.sampler, spp, what))  # fmt: skip
+            self._sensors[(key, kind)] = (self.mi.load_dict(d), spp)
+        return self._sensors[(key, kind)]
 
     def _clean_for(self, key: tuple, kind: str, which: str, seed: int):
-        """(B_hi, D_hi) of sensor `kind`, light pass `which`, pose `key`: rendered once."""
+        """(B_hi, D_hi) of sensor `kind`, light pass `which`, pose `key` over its whole window
+        (grid: per_px film pixels per band-grid pixel): rendered once."""
         per_pose = self._clean.setdefault(key, {})
         if (kind, which) not in per_pose:
-            bg = self.background
-            self._point(key)
-            q = self.full.quality
-            n = q.background_renders
+            bg = self.background  # the window sensor carries the pose: bg's camera stays put
+            sensor, spp = self._window_sensor(key, kind)
+            n = self.full.quality.background_renders
             halves = []
             for h in range(2):
                 acc = None
                 for j in range(n):
                     s = (seed * 7919 + 0x10001 * (2 * j + h) + 0x3C6EF35F) & 0xFFFFFFFF
-                    img = bg.render_pass(kind, which, s, spp=background_spp(q, kind))
+                    img = bg.render_pass(kind, which, s, spp=spp, sensor=sensor)
                     acc = img if acc is None else acc + img
                 halves.append(acc / np.float32(n))
             per_pose[(kind, which)] = ((halves[0] + halves[1]) / 2, (halves[0] - halves[1]) / 2)
         return per_pose[(kind, which)]
+
+    def clean_at(self, key: tuple, kind: str, which: str, seed: int, shift=(0.0, 0.0)):
+        """(B_hi, D_hi) of the frame at image shift `shift` (band-grid pixels): the block mean
+        of the window's clean background over the shifted frame's pixels."""
+        per_px, sub = self.grid(key, kind)
+        x0, y0, x1, y1 = self.window(key)
+        dx, dy = (float(v) for v in shift)
+        cfg = self.full.cam.config
+        if dx < x0 or dy < y0 or dx + cfg.width > x1 or dy + cfg.height > y1:
+            raise ValueError(
+                f"image shift ({dx}, {dy}) px leaves the clean background's window "
+                f"({x0}, {y0}, {x1}, {y1})"
+            )
+        c0, r0 = round((dx - x0) * per_px), round((dy - y0) * per_px)
+        if abs(c0 - (dx - x0) * per_px) > 1e-9 or abs(r0 - (dy - y0) * per_px) > 1e-9:
+            raise ValueError(f"image shift ({dx}, {dy}) px is off the 1/{per_px}-pixel grid")
+        b_hi, d_hi = self._clean_for(key, kind, which, seed)
+        h, w = (cfg.height, cfg.width) if kind == "cube" else self.full.cam.pan_shape
+        out = []
+        for img in (b_hi, d_hi):
+            block = img[r0 : r0 + h * sub, c0 : c0 + w * sub]
+            if sub > 1:
+                block = block.reshape(h, sub, w, sub, -1).mean(axis=(1, 3), dtype=np.float32)
+            out.append(block)
+        return out[0], out[1]
 
     def prepare(self, key: tuple, kinds: tuple[str, ...], seed: int) -> None:
         """Render the clean backgrounds of pose `key` now (before a timed frame loop)."""
@@ -107,15 +193,22 @@ class StaticBackground:
                 self._clean_for(key, kind, which, seed)
 
     def render(
-        self, kind: str, seed: int, key: tuple, subframes: int = 1, clean_seed: int = 0
+        self,
+        kind: str,
+        seed: int,
+        key: tuple,
+        subframes: int = 1,
+        clean_seed: int = 0,
+        shift=(0.0, 0.0),
     ) -> tuple[np.ndarray, np.ndarray]:
         """(F, D_hi) of sensor `kind`: the control-variate estimate and the clean
         background's half difference (MC noise: var(D_hi) = var(B_hi)), both summed over
-        the light passes with the current sun scale. The full renderer must be at `key`."""
+        the light passes with the current sun scale. The full renderer must be at `key` and
+        image shift `shift` (band-grid pixels)."""
         est, diff = {}, {}
-        self._point(key)
+        self._point(key, shift)
         for which in self.full.pass_names():
-            b_hi, d_hi = self._clean_for(key, kind, which, clean_seed)
+            b_hi, d_hi = self.clean_at(key, kind, which, clean_seed, shift)
             q = self.full.quality
             n = q.subframe_spp(kind, which, subframes, still_divisor(q, kind, which))
             f_lo = self.full.render_pass(kind, which, seed, spp=n)

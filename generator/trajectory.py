@@ -316,12 +316,31 @@ def _limit_steps(
     return out
 
 
-class CameraPointing:
-    """Boresight yaw/pitch over time: base pose + pans/tilts + tripod jitter (+ target tracking).
+SHIFT_QUANTUM_PX = 0.5
+"""Step of the image shift that models pans and tripod shake, band-grid pixels. A shift that is
+a multiple of it lands on the clean background's super-resolved grid exactly
+(hsuav.generator.static_background), so pan and jitter frames take the control variate."""
 
-    pans: list of (t0, t1, d_yaw, d_pitch): smooth (cosine-eased) rotations by the given radians.
-    jitter_rad: rms per-frame shake (white, seeded). track: follow `track_traj` with a first-order
-    lag of `track_lag_s`, the operator keeping the target near the centre.
+
+class CameraPointing:
+    """Where the camera looks over time: a boresight (base pose, or following the target) and
+    an image shift for pans and tripod jitter.
+
+    pans: list of (t0, t1, d_yaw, d_pitch): smooth (cosine-eased) turns by the given radians.
+    jitter_rad: rms per-frame shake (white, seeded). track: the boresight follows `track_traj`
+    with a first-order lag of `track_lag_s`, the operator keeping the target near the centre.
+
+    Pans and jitter are modelled as a shift of the sensor in the image plane (a principal-point
+    offset, quantised to SHIFT_QUANTUM_PX), not as a rotation of the boresight: the window
+    centre moves to the pixel where the turned boresight would land on the unturned image plane.
+    For a turn by theta a rotation moves a point at field angle phi by f (tan(phi + theta) -
+    tan(phi)) against the shift's f tan(theta): for tripod shake (0.3 px) that differs by
+    < 0.01 px anywhere in the frame, for a pan by 0.3 of a 10-degree field by about 1-2 px at the
+    far edge (< 2 % of its 120-px sweep). In exchange every frame of a pan or shake sequence
+    sees one radiance field on one image plane, so its background is rendered once, clean
+    (hsuav.generator.static_background). `focal_px`: the band grid's focal length in pixels
+    (PinholeProjector.f); the shift is in band-grid pixels, +x right, +y down, and a world point
+    that projects to (u, v) without the shift projects to (u - dx, v - dy) with it.
     """
 
     def __init__(
@@ -335,6 +354,7 @@ class CameraPointing:
         fps: float = 25.0,
         track_traj: Trajectory | None = None,
         track_lag_s: float = 0.4,
+        focal_px: float = 1.0,
     ) -> None:
         self.cam_pos = np.asarray(cam_pos, float)
         self.yaw0, self.pitch0 = yaw0, pitch0
@@ -344,6 +364,7 @@ class CameraPointing:
         self.fps = fps
         self.track_traj = track_traj
         self.track_lag_s = track_lag_s
+        self.focal_px = float(focal_px)
 
     def _eased(self, t: float) -> tuple[float, float]:
         dy = dp = 0.0
@@ -353,25 +374,56 @@ class CameraPointing:
             dy, dp = dy + a * e, dp + b * e
         return dy, dp
 
-    def angles(self, t: float) -> tuple[float, float]:
-        yaw, pitch = self.yaw0, self.pitch0
-        if self.track_traj is not None:
-            lagged = max(t - self.track_lag_s, 0.0)
-            yaw, pitch = angles_of(self.track_traj.position(lagged) - self.cam_pos)
+    def boresight(self, t: float) -> tuple[float, float]:
+        """(yaw, pitch) of the sensor's optical axis at t, radians: the base pose or the
+        lagged line of sight to the tracked target."""
+        if self.track_traj is None:
+            return self.yaw0, self.pitch0
+        return angles_of(self.track_traj.position(max(t - self.track_lag_s, 0.0)) - self.cam_pos)
+
+    def turn(self, t: float) -> tuple[float, float]:
+        """(d_yaw, d_pitch) of pans and jitter at t, radians (what image_shift turns into px)."""
         dy, dp = self._eased(t)
-        yaw, pitch = yaw + dy, pitch + dp
         if self.jitter_rad > 0:
             k = int(round(t * self.fps))
             j = np.random.default_rng([self.seed, k, 0x71]).standard_normal(2) * self.jitter_rad
-            yaw, pitch = yaw + j[0], pitch + j[1]
-        return yaw, pitch
+            dy, dp = dy + j[0], dp + j[1]
+        return dy, dp
 
-    def moving(self, t: float, dt: float, threshold_rad: float) -> bool:
-        """True when the boresight turned by more than `threshold_rad` between t - dt and t."""
-        a, b = self.angles(t), self.angles(max(t - dt, 0.0))
-        return math.hypot(a[0] - b[0], a[1] - b[1]) > threshold_rad
+    def angles(self, t: float) -> tuple[float, float]:
+        """(yaw, pitch) the camera effectively looks along: boresight plus turn."""
+        (yaw, pitch), (dy, dp) = self.boresight(t), self.turn(t)
+        return yaw + dy, pitch + dp
+
+    def image_shift(self, t: float) -> tuple[float, float]:
+        """(dx, dy) band-grid pixels: where the turned boresight lands on the image plane of the
+        unturned one, relative to the centre (Mitsuba look_at axes, as PinholeProjector),
+        rounded to SHIFT_QUANTUM_PX."""
+        (yaw, pitch), (dy, dp) = self.boresight(t), self.turn(t)
+        if dy == 0.0 and dp == 0.0:
+            return 0.0, 0.0
+        d = direction(yaw, pitch)
+        left = np.cross([0.0, 0.0, 1.0], d)
+        left /= np.linalg.norm(left)
+        up = np.cross(d, left)
+        turned = direction(yaw + dy, pitch + dp)
+        z = float(turned @ d)
+        q = SHIFT_QUANTUM_PX
+        u = -self.focal_px * float(turned @ left) / z
+        v = -self.focal_px * float(turned @ up) / z
+        return round(u / q) * q + 0.0, round(v / q) * q + 0.0
+
+    def moving(self, t: float, dt: float, threshold_px: float) -> bool:
+        """True when the view moved by more than `threshold_px` band-grid pixels between t - dt
+        and t: the boresight's turn (focal_px x angle) plus the image shift's change."""
+        t0 = max(t - dt, 0.0)
+        (a0, b0), (a1, b1) = self.boresight(t0), self.boresight(t)
+        (x0, y0), (x1, y1) = self.image_shift(t0), self.image_shift(t)
+        turned = self.focal_px * math.hypot(a1 - a0, b1 - b0)
+        return turned + math.hypot(x1 - x0, y1 - y0) > threshold_px
 
     def look_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(origin, target, up) for the sensor at time t."""
-        yaw, pitch = self.angles(t)
+        """(origin, target, up) of the sensor's optical axis at t (pans and jitter are its
+        image_shift, not part of the pose)."""
+        yaw, pitch = self.boresight(t)
         return self.cam_pos, self.cam_pos + direction(yaw, pitch), np.array([0.0, 0.0, 1.0])

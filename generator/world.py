@@ -37,7 +37,7 @@ class World(ScenePlan):
         super().__init__(plan, spec, bg_spec, quality)
         self.mi = mi
         origin, target, up = self.pointing.look_at(0.0)
-        pose = CameraPose(tuple(origin), tuple(target), tuple(up))
+        pose = CameraPose(tuple(origin), tuple(target), tuple(up), self.pointing.image_shift(0.0))
         self.shapes = plan_mitsuba.scene_shapes(mi, self)
         backdrop = sky_backdrop(mi, self.sky, self.bg.cam_pos, self.bg.yaw0)
         glow = plan_mitsuba.cloud_glow(mi, self) | plan_mitsuba.light_glow(mi, self)
@@ -53,7 +53,15 @@ class World(ScenePlan):
             hires=spec.outputs.hires,
         )
         self.static = (
-            StaticBackground(mi, self.renderer, pose, self.lights, self.shapes, self.moving_names)
+            StaticBackground(
+                mi,
+                self.renderer,
+                pose,
+                self.lights,
+                self.shapes,
+                self.moving_names,
+                self.shift_windows(),
+            )  # fmt: skip
             if self.still_keys
             else None
         )
@@ -94,7 +102,7 @@ class World(ScenePlan):
                 if part.light is not None and part.light.period_s is not None:
                     self._set_led(name, part.light.on_fraction(t - half, t + half))
         origin, target, up = self.pointing.look_at(t)
-        r.set_camera(origin, target, up)
+        r.set_camera(origin, target, up, self.pointing.image_shift(t))
         r.set_sun_scale(float(self.sun_factor[k]))
         r.commit()
 

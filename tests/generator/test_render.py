@@ -77,7 +77,7 @@ def test_light_split_agrees_with_a_plain_high_spp_render(background):
         assert abs((a[mask] - b[mask]).sum()) < 4 * math.sqrt((sa[mask] ** 2 + sb[mask] ** 2).sum())
 
 
-def _shadow_mirror_scene(mi, quality):
+def _shadow_mirror_scene(mi, quality, windows=None):
     """A grey wall 30 m ahead, a mirror beside it turned toward a small box that floats in
     front of the wall: the camera sees the box, its shadow on the wall (sun low in the south,
     behind the camera) and its reflection in the mirror."""
@@ -102,8 +102,9 @@ def _shadow_mirror_scene(mi, quality):
     pose = CameraPose((0, 0, 0), (0, 30, 0), (0, 0, 1))
     lights = Lights(sky)
     full = SceneRenderer(mi, cam, pose, quality, lights, shapes, ["target"])
-    sb = StaticBackground(mi, full, pose, lights, shapes, ["target"])
-    return full, sb, pose_key(pose.origin, pose.target, pose.up)
+    key = pose_key(pose.origin, pose.target, pose.up)
+    sb = StaticBackground(mi, full, pose, lights, shapes, ["target"], windows and {key: windows})
+    return full, sb, key
 
 
 @pytest.mark.render

@@ -1,0 +1,170 @@
+"""Pans and tripod shake as an image shift: the shifted sensor, the ground-truth projector and
+the clean background's super-resolved window agree exactly, and the control variate stays
+unbiased at a shift (hsuav.generator.static_background)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hsuav.generator import mitsuba_setup
+from hsuav.generator.projection import PinholeProjector
+from hsuav.generator.render import CameraPose, RenderQuality, window_sensor
+from hsuav.generator.trajectory import SHIFT_QUANTUM_PX, CameraPointing, direction
+from tests.generator.test_render import _shadow_mirror_scene
+
+WINDOW = (-1.5, -1.0, 48 + 1.0, 24 + 1.5)  # the 48 x 24 frame, grown to cover the shifts
+SHIFTS = [(-1.5, 0.5), (1.0, -1.0), (0.0, 0.0)]
+CHEAP = RenderQuality(sampler="independent", cube_sun_spp=4, cube_sky_spp=4, pan_sun_spp=1,
+                      pan_sky_spp=1)  # fmt: skip
+
+
+def _ray_direction(mi, sensor, u, v):
+    ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(u, v), mi.Point2f(0.5, 0.5))
+    d = np.array([np.asarray(x).ravel()[0] for x in ray.d], dtype=float)
+    return d / np.linalg.norm(d)
+
+
+@pytest.mark.render
+def test_window_sensor_pixel_corners_are_the_shifted_frames_corners():
+    mi = mitsuba_setup.load()
+    full, _, _ = _shadow_mirror_scene(mi, CHEAP)
+    cam, cfg = full.cam, full.cam.config
+    pose = CameraPose((0, 0, 0), (0, 30, 0), (0, 0, 1))
+    win = mi.load_dict(window_sensor(mi, cam, pose, "cube", WINDOW, 2, "independent", 4))
+    x0, y0 = WINDOW[:2]
+    w_cols, w_rows = win.film().size()
+    assert (w_cols, w_rows) == (2 * 50.5, 2 * 26.5)
+    for dx, dy in SHIFTS:
+        full.set_camera(pose.origin, pose.target, pose.up, (dx, dy))
+        full.commit()
+        sensor = full.sensors["sun"]["cube"]
+        for i, j in [(0, 0), (13, 7), (48, 24), (31, 2)]:  # frame pixel corners
+            a = _ray_direction(mi, sensor, i / cfg.width, j / cfg.height)
+            uw = 2 * (i + dx - x0) / w_cols
+            vw = 2 * (j + dy - y0) / w_rows
+            b = _ray_direction(mi, win, uw, vw)
+            np.testing.assert_allclose(a, b, atol=2e-6)
+
+
+@pytest.mark.render
+def test_projector_with_shift_matches_the_shifted_mask_pass():
+    mi = mitsuba_setup.load()
+    full, _, _ = _shadow_mirror_scene(mi, CHEAP)
+    from hsuav.generator.meshes import box
+
+    m = box((0.6, 0.6, 0.6), (-2.0, 28.8, 1.0))
+    base = None
+    for shift in [(0.0, 0.0), (3.5, -2.0), (-4.0, 1.5)]:
+        full.set_camera((0, 0, 0), (0, 30, 0), (0, 0, 1), shift)
+        full.commit()
+        mask = full.render_mask()
+        proj = PinholeProjector((0, 0, 0), (0, 30, 0), (0, 0, 1), full.cam.fov_x_deg, 48, 24, shift)
+        sil, x0, y0 = proj.silhouette_mask(np.asarray(m.vertices), np.asarray(m.faces))
+        ys, xs = np.nonzero(sil)
+        drawn = np.zeros_like(mask)
+        keep = (xs + x0 >= 0) & (xs + x0 < 48) & (ys + y0 >= 0) & (ys + y0 < 24)
+        drawn[ys[keep] + y0, xs[keep] + x0] = True
+        assert mask.sum() >= 4
+        # the box's front faces: every centre the projected silhouette covers is a target hit
+        assert (drawn != mask).sum() <= 0.1 * mask.sum()
+        cx = np.nonzero(mask)[1].mean()
+        if base is None:
+            base = cx
+        else:  # the content moves opposite to the shift, by the shift (on whole pixels here)
+            assert abs((base - cx) - shift[0]) <= 0.5
+
+
+def test_image_shift_follows_the_turn_and_is_quantised():
+    f = 1000.0
+    p = CameraPointing(np.zeros(3), 0.3, 0.05, pans=[(0.0, 1.0, 0.02, -0.01)], focal_px=f)
+    assert p.image_shift(0.0) == (0.0, 0.0)
+    dx, dy = p.image_shift(1.0)
+    # the turned boresight's pixel on the unturned image plane, to the quantum
+    d, turned = direction(0.3, 0.05), direction(0.32, 0.04)
+    left = np.cross([0, 0, 1.0], d)
+    left /= np.linalg.norm(left)
+    up = np.cross(d, left)
+    u = -f * (turned @ left) / (turned @ d)
+    v = -f * (turned @ up) / (turned @ d)
+    assert abs(dx - u) <= SHIFT_QUANTUM_PX / 2 and abs(dy - v) <= SHIFT_QUANTUM_PX / 2
+    assert dx > 19 and dy > 9  # yaw toward +x moves the window right, pitch down moves it down
+    assert (dx / SHIFT_QUANTUM_PX).is_integer() and (dy / SHIFT_QUANTUM_PX).is_integer()
+    assert p.look_at(1.0)[1].tolist() == (direction(0.3, 0.05)).tolist()  # pose unchanged
+    assert p.moving(0.5, 0.04, 0.5) and not p.moving(1.5, 0.04, 0.5)
+    shake = CameraPointing(np.zeros(3), 0.0, 0.0, jitter_rad=0.3 / f, seed=4, focal_px=f)
+    s = np.array([shake.image_shift(k / 25.0) for k in range(400)])
+    assert 0.2 < s.std() < 0.45 and set(np.unique(s)) <= {-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5}
+
+
+@pytest.mark.render
+def test_control_variate_is_unbiased_at_an_image_shift():
+    mi = mitsuba_setup.load()
+    q = RenderQuality(sampler="independent", cube_sun_spp=16, cube_sky_spp=16, pan_sun_spp=1,
+                      pan_sky_spp=1, static_background=True, still_divisor=4,
+                      background_spp=64, background_renders=1)  # fmt: skip
+    full, sb, key = _shadow_mirror_scene(mi, q, WINDOW)
+    pose = CameraPose((0, 0, 0), (0, 30, 0), (0, 0, 1))
+    assert sb.grid(key, "cube") == (2, 2) and sb.grid(key, "pan") == (2, 1)
+    shift = (-1.5, 0.5)
+    full.set_camera(pose.origin, pose.target, pose.up, shift)
+    full.commit()
+    cv = [sb.render("cube", s, key, clean_seed=9, shift=shift)[0].sum(-1) for s in range(10, 18)]
+    plain = [full.render_cube(s).sum(axis=-1) for s in range(50, 58)]
+    parts = [sb.clean_at(key, "cube", p, 9, shift) for p in ("sun", "sky")]
+    b_hi = sum(b for b, _ in parts).sum(axis=-1)
+    d_hi = sum((d.sum(axis=-1)) ** 2 for _, d in parts)
+    a = np.mean(cv, axis=0)
+    sa = np.sqrt(np.var(cv, axis=0, ddof=1) / len(cv) + d_hi)
+    b, sb_ = np.mean(plain, axis=0), np.std(plain, axis=0, ddof=1) / math.sqrt(len(plain))
+    target = full.render_mask()
+    wall = full.render_mask(["wall"])
+    moved = np.abs(cv[0] - b_hi) > 0
+    shadow = wall & (b < 0.7 * b_hi) & ~target
+    assert target.sum() >= 4 and shadow.sum() >= 4
+    for region in (target, shadow, wall & ~target, np.ones_like(target)):
+        diff = (a[region] - b[region]).sum()
+        assert abs(diff) < 4 * math.sqrt((sa[region] ** 2 + sb_[region] ** 2).sum())
+    untouched = (wall | full.render_mask(["mirror"])) & ~moved
+    assert untouched.mean() > 0.5
+    np.testing.assert_array_equal(cv[0][untouched], b_hi[untouched])
+    with pytest.raises(ValueError, match="leaves the clean background's window"):
+        sb.clean_at(key, "cube", "sun", 9, (2.0, 0.0))
+
+
+@pytest.mark.render
+def test_pan_and_jitter_world_masks_follow_the_shifted_ground_truth():
+    from hsuav.generator.specs import Event, SequencePlan, load_background, load_dataset
+    from hsuav.generator.world import World
+
+    mi = mitsuba_setup.load()
+    spec = load_dataset("tests/data/tiny.yaml")
+    spec = spec.model_copy(
+        update={"camera": spec.camera.model_copy(update={"width": 64, "height": 34})}
+    )
+    plan = SequencePlan(
+        id="pan", background="sky", frames=12, seed=5, uav_type="quadcopter",
+        waypoints=[(0.0, -0.1, 0.0, 40.0), (0.44, 0.1, 0.0, 40.0)],
+        events=[Event(type="camera_pan", start=2, end=9, params={"yaw_fov": 0.3}),
+                Event(type="camera_jitter", start=0, end=11)],
+    )  # fmt: skip
+    world = World(mi, plan, spec, load_background("backgrounds/sky.yaml"),
+                  RenderQuality.preset("default"))  # fmt: skip
+    # one pose for the whole sequence: every frame takes the control variate
+    assert sorted(world.still_keys) == list(range(12)) and len(set(world.still_keys.values())) == 1
+    shifts = [world.pointing.image_shift(world.frame_time(k)) for k in range(12)]
+    assert shifts[11][0] - shifts[0][0] > 15  # the pan moved the window by 0.3 x 64 px
+    x0, y0, x1, y1 = next(iter(world.shift_windows().values()))
+    assert x0 <= min(s[0] for s in shifts) and x1 >= 64 + max(s[0] for s in shifts)
+    for k in (0, 6, 11):
+        t = world.frame_time(k)
+        world.apply(t, k)
+        mask = world.truth_mask(t, k)  # the ray-cast ground-truth mask, at the frame's shift
+        v, f = world.truth_mesh(t, k)
+        sil, sx, sy = world.projector(t).silhouette_mask(v, f)
+        drawn = np.zeros_like(mask)
+        ys, xs = np.nonzero(sil)
+        keep = (xs + sx >= 0) & (xs + sx < 64) & (ys + sy >= 0) & (ys + sy < 34)
+        drawn[ys[keep] + sy, xs[keep] + sx] = True
+        # open sky, nothing in front: same centre-sampling rule, so the same pixels
+        assert mask.sum() >= 3 and (drawn != mask).sum() <= 1
