@@ -420,6 +420,12 @@ class ScenePlan:
                 "yaw0_rad": self.bg.yaw0,
                 "pitch0_rad": self.bg.pitch0,
                 "fps": self.fps,
+                # pans and jitter: the sensor's shift per frame (band-grid px, +x right, +y
+                # down; a point at (u, v) unshifted is recorded at (u - dx, v - dy))
+                "image_shift_px": [
+                    list(self.pointing.image_shift(self.frame_time(k)))
+                    for k in range(self.n_frames)
+                ],
             },
             "atmosphere": self.atmosphere.model_dump(),
             "uav": self.uav_spec.model_dump() | uav.describe(self.target.parts),

@@ -335,12 +335,14 @@ class CameraPointing:
     centre moves to the pixel where the turned boresight would land on the unturned image plane.
     For a turn by theta a rotation moves a point at field angle phi by f (tan(phi + theta) -
     tan(phi)) against the shift's f tan(theta): for tripod shake (0.3 px) that differs by
-    < 0.01 px anywhere in the frame, for a pan by 0.3 of a 10-degree field by about 1-2 px at the
-    far edge (< 2 % of its 120-px sweep). In exchange every frame of a pan or shake sequence
-    sees one radiance field on one image plane, so its background is rendered once, clean
-    (hsuav.generator.static_background). `focal_px`: the band grid's focal length in pixels
-    (PinholeProjector.f); the shift is in band-grid pixels, +x right, +y down, and a world point
-    that projects to (u, v) without the shift projects to (u - dx, v - dy) with it.
+    0.002 px at the frame's edge, for the planner's largest pan (0.5 of an 8.6-degree field at
+    75 mm, 409 px) by up to 2.3 px at the far edge (1.1 % of its 205-px sweep). In exchange
+    every frame of a pan or shake sequence sees one radiance field on one image plane, so its
+    background is rendered once, clean (hsuav.generator.static_background).
+
+    `focal_px`: the band grid's focal length in pixels (PinholeProjector.f). Shifts are in
+    band-grid pixels, +x right, +y down; a world point that projects to (u, v) without the
+    shift projects to (u - dx, v - dy) with it.
     """
 
     def __init__(
