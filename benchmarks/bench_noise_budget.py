@@ -12,13 +12,14 @@ and for the pan. Presets with the still-background control variate report three 
 'moving' (plain: a tracking camera), 'still' (clean background once per camera pose, amortised
 over --sequence-frames frames) and 'shifted' (a frame in the middle of a pan with tripod shake:
 the control variate at an image shift, its clean background over the pan's window, amortised
-likewise). Seconds are per frame; without --warm the timed
-draw of a new scene includes one kernel compile (steady_moving_s), with it moving frames are
-timed with compiled kernels.
-The paper mix weights the modes by the share of still-camera frames in datasets/paper.yaml's
-plans. `legacy` is the published default before the light split (one scene, both emitters,
-ldsampler 256 / pan 16); `spectral` is ours (hsuav.generator.spectral_path: default's counts,
-16 wavelengths per cube path).
+likewise). Seconds are per frame; without --warm the timed draw of a new scene includes one
+kernel compile (steady_moving_s), with it moving frames are timed with compiled kernels.
+
+The paper mix weights the modes by the share of control-variate frames (still, pan, jitter) in
+datasets/paper.yaml's plans; the at-budget table prices every frame at the budget (modes over
+it scaled by (p95 / budget)^2: MC variance ~ 1 / samples). `legacy` is the published default
+before the light split (one scene, both emitters, ldsampler 256 / pan 16); `spectral` is ours
+(hsuav.generator.spectral_path: default's counts, 16 wavelengths per cube path).
 """
 
 from __future__ import annotations
@@ -77,7 +78,13 @@ def main() -> None:
     ap.add_argument("--sequence-frames", type=int, default=150)
     ap.add_argument("--variant", default=None, help="e.g. cuda_ad_spectral (GPU mode)")
     ap.add_argument("--threads", type=int, default=0, help="Dr.Jit threads (0: all cores)")
-    ap.add_argument("--modes", default=None, help="moving,still (default: the preset's)")
+    ap.add_argument("--modes", default=None, help="moving,still,shifted (default: the preset's)")
+    ap.add_argument(
+        "--budget",
+        type=float,
+        default=0.3,
+        help="p95 of MC std / sensor std at which presets are compared (the at-budget table)",
+    )
     ap.add_argument(
         "--warm",
         action="store_true",
@@ -172,6 +179,35 @@ def main() -> None:
         f"when --size differs ({args.size}); one process on all cores, or with --threads 1 two "
         "one-thread workers on 2 cores (divided by 2)"
     )
+
+    # Cost at equal noise: a mode over the budget would need (p95 / budget)^2 times its samples
+    # (MC variance ~ 1 / samples; the same scaling as bench_cost_pair), one under it is taken
+    # as it is. Per background, then averaged: what a frame of the paper mix costs when every
+    # frame meets the budget.
+    def at_budget(name: str, bg: str) -> float | None:
+        parts = []
+        for mode_set, weight in ((("still", "shifted"), share), (("moving",), 1 - share)):
+            got = [m for m in mode_set if (name, m, bg) in spf]
+            if not got:
+                continue
+            sec = float(np.mean([np.mean(spf[(name, m, bg)]) for m in got]))
+            p95 = max(worst[(name, m, bg)] for m in got)
+            parts.append((weight, sec * max(1.0, (p95 / args.budget) ** 2)))
+        if not parts:
+            return None
+        return sum(wt * c for wt, c in parts) / sum(wt for wt, _ in parts)
+
+    print(f"\nat the budget (p95 <= {args.budget}): paper-mix s/frame if every frame met it, "
+          "modes over it scaled by (p95 / budget)^2; x legacy: legacy's figure / the "
+          "preset's")  # fmt: skip
+    print(f"{'preset':<9}" + "".join(f"{bg:>10}" for bg in bgs) + f"{'mean':>10}{'x legacy':>10}")
+    costs = {n: [at_budget(n, bg) for bg in bgs] for n in presets}
+    ref = float(np.mean(costs["legacy"])) if "legacy" in presets else None
+    for name in presets:
+        c = costs[name]
+        mean = float(np.mean(c))
+        ratio = f"{ref / mean:>10.2f}" if ref else ""
+        print(f"{name:<9}" + "".join(f"{v:>10.2f}" for v in c) + f"{mean:>10.2f}{ratio}")
 
 
 if __name__ == "__main__":
