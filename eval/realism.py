@@ -25,9 +25,11 @@ Per background, over every sequence (`hsuav realism DATASET`, benchmarks/bench_r
   corrected it: :func:`exposure_event_frames`), where issue 15 asks for under 0.5 % per frame;
 * achieved UAV speed: the target centre in the camera frame from groundtruth.csv (amodal box
   centre through the pinhole model of meta.json: width, height, fov_x_deg; times range_m),
-  differenced over two frame intervals (central difference, m/s). Valid only while the camera
-  holds still: sequences with camera tracking are left out, and the frames of a camera pan.
-  Tripod jitter (0.3 px rms per frame) adds about 0.2 px / frame of noise. A sequence's cap is
+  differenced over two frame intervals (central difference, m/s). Pans and tripod jitter are
+  image shifts of one pose (output version 6; meta.json world.camera.image_shift_px), which are
+  added back, so their frames measure world motion exactly; sequences with camera tracking are
+  left out (the boresight turns), and in datasets without recorded shifts the frames of a
+  camera pan too (jitter then adds about 0.2 px / frame of noise). A sequence's cap is
   the cruise cap of the generator, times its dash factor when the sequence has a dash; it
   counts as over its cap beyond :data:`SPEED_SLACK` times the cap;
 * glass: the fraction of frames in which the UAV's reflection is visible, from meta.json
@@ -200,12 +202,20 @@ def box_mask(shape: tuple[int, int], box: tuple[float, float, float, float]) -> 
     return ((ri >= y) & (ri < y + h))[:, None] & ((ci >= x) & (ci < x + w))[None, :]
 
 
-def camera_frame_positions(gt, width: int, height: int, fov_x_deg: float) -> np.ndarray:
+def camera_frame_positions(
+    gt, width: int, height: int, fov_x_deg: float, shift_px=None
+) -> np.ndarray:
     """(T, 3) target centre in the camera frame (metres; x right, y down, z along the boresight)
-    from the amodal box centres and range_m; NaN rows where no amodal box was projected."""
+    from the amodal box centres and range_m; NaN rows where no amodal box was projected.
+    `shift_px`: (T, 2) per-frame image shift (band-grid px, meta.json world.camera.
+    image_shift_px): a point recorded at (u, v) lies at (u + dx, v + dy) on the unshifted
+    image plane."""
     f_px = (width / 2.0) / math.tan(math.radians(fov_x_deg) / 2.0)
     u = gt["amodal_x"].to_numpy(float) + gt["amodal_w"].to_numpy(float) / 2.0
     v = gt["amodal_y"].to_numpy(float) + gt["amodal_h"].to_numpy(float) / 2.0
+    if shift_px is not None:
+        shift = np.asarray(shift_px, float).reshape(len(u), 2)
+        u, v = u + shift[:, 0], v + shift[:, 1]
     d = np.stack([(u - width / 2.0) / f_px, (v - height / 2.0) / f_px, np.ones_like(u)], axis=1)
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     pos = d * gt["range_m"].to_numpy(float)[:, None]
@@ -312,10 +322,12 @@ def _sequence_speeds(seq: SequenceReader) -> tuple[list[float], str]:
     if fov is None or fps is None:
         return [], "meta.json has no fov_x_deg / fps"
     valid = np.ones(seq.n_frames, bool)
-    for e in events:
-        if e.get("type") == "camera_pan":
-            valid[max(int(e["start"]) - 1, 0) : int(e["end"]) + 2] = False
-    pos = camera_frame_positions(gt, seq.width, seq.height, float(fov))
+    shift = meta.get("world", {}).get("camera", {}).get("image_shift_px")
+    if shift is None:  # before output version 6 a pan turned the boresight
+        for e in events:
+            if e.get("type") == "camera_pan":
+                valid[max(int(e["start"]) - 1, 0) : int(e["end"]) + 2] = False
+    pos = camera_frame_positions(gt, seq.width, seq.height, float(fov), shift)
     return speeds_from_positions(pos, float(fps), valid).tolist(), ""
 
 

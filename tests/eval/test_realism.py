@@ -104,6 +104,13 @@ def test_speed_of_a_target_at_known_positions():
     assert np.isnan(
         rl.speeds_from_positions(rl.camera_frame_positions(gt2, w, h, fov), fps, valid)
     ).all()
+    # a pan as an image shift: the window follows the target, the box stays put in the frame;
+    # the recorded shift puts it back on the unshifted image plane
+    shift = np.stack([delta * np.arange(-2, 3), np.zeros(5)], axis=1)
+    panned = gt2.assign(amodal_x=95.0 + 0 * np.arange(5))
+    pos = rl.camera_frame_positions(panned, w, h, fov, shift.tolist())
+    v3 = rl.speeds_from_positions(pos, fps, np.ones(5, bool))
+    assert v3[2] == pytest.approx(expect, rel=1e-9)
 
 
 # ---------------------------------------------------------------------------------------------
