@@ -11,7 +11,9 @@ with PYTHONPATH=SITE_x from a temporary folder, one Dr.Jit thread, codes alterna
 order over the backgrounds. Each code renders its own `hsuav sensor check --scene` frame
 (hsuav.generator.frame_render.scene_noise at its `default` preset: every mode it has: moving,
 still and, where the code has it, shifted) and reports MC std / sensor std (worst of the bands'
-and the pan's p95) and seconds per frame (clean background amortised over --sequence-frames).
+and the pan's p95) and seconds per frame (clean background amortised per frame area over the
+code's clean-background frame areas per frame of datasets/paper.yaml: one frame area per pose
+for code before the image shift, the poses' shift windows after).
 
 The paper mix weights the code's modes by its own share of control-variate frames in
 datasets/paper.yaml: counted on its ScenePlans (frames in still_keys) where the code has them,
@@ -33,16 +35,20 @@ import tempfile
 from pathlib import Path
 
 CV_MODES = ("still", "shifted")
+MIN_STILL = 8  # frames a pose must hold for its clean background (every code so far)
 
 
 def share_worker() -> dict:
-    """(control-variate share, frames) of datasets/paper.yaml under the imported code."""
+    """Control-variate share, frames and clean-background frame areas per frame of
+    datasets/paper.yaml under the imported code (module docstring)."""
     from hsuav.generator.planner import plan_dataset
     from hsuav.generator.specs import load_background, load_dataset
 
     spec = load_dataset("datasets/paper.yaml")
     plans = plan_dataset(spec)
     cv = total = 0
+    areas = 0.0
+    frame = spec.camera.width * spec.camera.height
     import hsuav.generator
 
     home = Path(hsuav.generator.__file__).resolve().parent
@@ -61,11 +67,26 @@ def share_worker() -> dict:
             for e in p.events:
                 if e.type == "camera_pan":
                     moving[e.start : e.end + 1] = [True] * (e.end + 1 - e.start)
-            cv += p.frames - sum(moving)
+            runs, n = [], 0  # still runs: one pose each, the frame's own window
+            for m in moving + [True]:
+                if m:
+                    runs, n = runs + [n] if n else runs, 0
+                else:
+                    n += 1
+            cv += sum(r for r in runs if r >= MIN_STILL)
+            areas += sum(1 for r in runs if r >= MIN_STILL)
         else:
             bg = bgs.setdefault(p.background, load_background(f"backgrounds/{p.background}.yaml"))
-            cv += len(ScenePlan(p, spec, bg).still_keys)
-    return {"share": cv / total, "frames": total, "rule": "plan" if ScenePlan else "events"}
+            sp = ScenePlan(p, spec, bg)
+            cv += len(sp.still_keys)
+            wins = sp.shift_windows().values() if hasattr(sp, "shift_windows") else []
+            areas += sum((x1 - x0) * (y1 - y0) / frame for x0, y0, x1, y1 in wins)
+    return {
+        "share": cv / total,
+        "frames": total,
+        "areas_per_frame": areas / total,
+        "rule": "plan" if ScenePlan else "events",
+    }
 
 
 def noise_worker(background: str, size: str, seed: int) -> dict:
@@ -81,7 +102,8 @@ def noise_worker(background: str, size: str, seed: int) -> dict:
     dr.set_thread_count(1)
     w, h = (int(v) for v in size.split("x"))
     res = scene_noise(mi, background, RenderQuality.preset("default"), w, h, seed=seed)
-    keep = ("bands_median", "bands_p95", "pan_median", "pan_p95", "frame_s", "clean_background_s")
+    keep = ("bands_median", "bands_p95", "pan_median", "pan_p95", "frame_s", "clean_background_s",
+            "window_area")  # fmt: skip
     out = {m: {k: r[k] for k in keep if k in r} for m, r in res.items()}
     return {"code": str(Path(hsuav.generator.__file__).resolve().parent), "modes": out}
 
@@ -99,19 +121,29 @@ def run(site: Path, *args: str) -> dict:
     return got
 
 
-def mix(modes: dict, share: float, frames: int, budget: float | None) -> float:
+def per_frame(r: dict, areas_per_frame: float) -> float:
+    """Seconds of one frame of mode result `r`, its clean background amortised per frame area
+    over the paper mix's clean-background frame areas per frame."""
+    clean = r.get("clean_background_s", 0.0) / r.get("window_area", 1.0)
+    return r["frame_s"] + clean * areas_per_frame
+
+
+def mix(modes: dict, shares: dict, budget: float | None) -> float:
     """Paper-mix s/frame; with `budget`, modes over it priced at (p95 / budget)^2."""
+    share, areas = shares["share"], shares["areas_per_frame"]
 
     def cost(names: tuple[str, ...]) -> float | None:
         rs = [modes[m] for m in names if m in modes]
         if not rs:
             return None
-        s = sum(r["frame_s"] + r.get("clean_background_s", 0.0) / frames for r in rs) / len(rs)
+        s = sum(per_frame(r, areas) for r in rs) / len(rs)
         p95 = max(max(r["bands_p95"], r["pan_p95"]) for r in rs)
         return s * max(1.0, (p95 / budget) ** 2) if budget else s
 
     cv, mov = cost(CV_MODES), cost(("moving",))
-    return mov if cv is None else share * cv + (1 - share) * mov
+    if cv is None or share >= 1.0:
+        return mov if cv is None else cv
+    return share * cv + (1 - share) * mov
 
 
 def main() -> None:
@@ -126,7 +158,6 @@ def main() -> None:
     ap.add_argument("--backgrounds", default="building,tile,glass,sky,wood")
     ap.add_argument("--budget", type=float, default=0.3)
     ap.add_argument("--seeds", type=int, default=1, help="sequences per background and code")
-    ap.add_argument("--sequence-frames", type=int, default=150)
     args = ap.parse_args()
     codes = [(c.split("=", 1)[0], Path(c.split("=", 1)[1])) for c in args.code]
     if len(codes) < 2 or any(not s.is_dir() for _, s in codes):
@@ -134,8 +165,10 @@ def main() -> None:
     shares = {}
     for label, site in codes:
         shares[label] = run(site, "share")
-        print(f"{label}: control-variate share of paper.yaml frames {shares[label]['share']:.1%} "
-              f"(rule: {shares[label]['rule']})", flush=True)  # fmt: skip
+        sh = shares[label]
+        print(f"{label}: control-variate share of paper.yaml frames {sh['share']:.1%}, "
+              f"clean-background frame areas per frame {sh['areas_per_frame']:.4f} "
+              f"(rule: {sh['rule']})", flush=True)  # fmt: skip
     print(f"\n{args.size}, default preset, budget p95 <= {args.budget}; worst p95 = max of the "
           "bands' and the pan's; s/frame per mode (clean background amortised)")  # fmt: skip
     print(f"{'background':<10}{'code':<6}{'seed':>5}  modes (worst p95 / s per frame)")
@@ -146,13 +179,12 @@ def main() -> None:
         for seed in range(1, args.seeds + 1):
             for label, site in order:
                 got = run(site, bg, args.size, str(seed))["modes"]
-                sh = shares[label]["share"]
-                as_is = mix(got, sh, args.sequence_frames, None)
-                at = mix(got, sh, args.sequence_frames, args.budget)
+                as_is = mix(got, shares[label], None)
+                at = mix(got, shares[label], args.budget)
                 rows.setdefault((bg, label), []).append((as_is, at))
                 desc = "  ".join(
                     f"{m} {max(r['bands_p95'], r['pan_p95']):.2f}/"
-                    f"{r['frame_s'] + r.get('clean_background_s', 0) / args.sequence_frames:.2f}"
+                    f"{per_frame(r, shares[label]['areas_per_frame']):.2f}"
                     for m, r in got.items()
                 )
                 print(f"{bg:<10}{label:<6}{seed:>5}  {desc}", flush=True)

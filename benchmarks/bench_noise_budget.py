@@ -9,14 +9,17 @@ scene_noise: a quadcopter in view, events off) is rendered twice with different 
 sensor std per pixel through the correction matrix (hsuav.generator.camera.render_noise) gives
 the median and 95th percentile per virtual band (the worst band's p95 is the budget figure)
 and for the pan. Presets with the still-background control variate report three modes:
-'moving' (plain: a tracking camera), 'still' (clean background once per camera pose, amortised
-over --sequence-frames frames) and 'shifted' (a frame in the middle of a pan with tripod shake:
-the control variate at an image shift, its clean background over the pan's window, amortised
-likewise). Seconds are per frame; without --warm the timed draw of a new scene includes one
+'moving' (plain: how legacy renders every frame; at default only the frames of a pose whose
+shift window exceeds plan.MAX_WINDOW_AREA, none in datasets/paper.yaml), 'still' (clean
+background once per camera pose) and 'shifted' (a frame in the middle of a pan with tripod
+shake: the control variate at an image shift, its clean background over the pan's window).
+Clean-background seconds are amortised per frame area over the paper mix's clean-background
+frame areas per frame (tracking, pans and jitter widen the windows), or over --sequence-frames
+frames. Seconds are per frame; without --warm the timed draw of a new scene includes one
 kernel compile (steady_moving_s), with it moving frames are timed with compiled kernels.
 
-The paper mix weights the modes by the share of control-variate frames (still, pan, jitter) in
-datasets/paper.yaml's plans; the at-budget table prices every frame at the budget (modes over
+The paper mix weights the modes by the share of control-variate frames in datasets/paper.yaml's
+plans at default; the at-budget table prices every frame at the budget (modes over
 it scaled by (p95 / budget)^2: MC variance ~ 1 / samples). `legacy` is the published default
 before the light split (one scene, both emitters, ldsampler 256 / pan 16); `spectral` is ours
 (hsuav.generator.spectral_path: default's counts, 16 wavelengths per cube path).
@@ -32,22 +35,33 @@ import numpy as np
 BGS = ("building", "tile", "glass", "sky", "wood")
 
 
-def still_share(config: str = "datasets/paper.yaml") -> tuple[float, int]:
-    """(share of frames rendered through the control variate, total frames) of a config's
-    plans: every frame but those of tracking sequences (camera_track turns the boresight
-    every frame; pans and jitter are image shifts of one pose, CameraPointing). Counted on the
-    plans as drawn (planner.plan_dataset), without the visibility check, which would ray-cast
-    every sequence of the config first (a redrawn sequence's events may differ). The frames
-    this benchmark renders are noise_world's, which are checked."""
+def still_share(config: str = "datasets/paper.yaml") -> tuple[float, int, float]:
+    """(share of frames rendered through the control variate, total frames, clean-background
+    frame areas per frame) of a config's plans at the default preset: the frames in each
+    ScenePlan's still_keys (every frame whose pose's shift window stays within
+    plan.MAX_WINDOW_AREA), and the summed window areas of their poses over all frames (what the
+    clean backgrounds cost, amortised). Counted on the plans as drawn (planner.plan_dataset),
+    without the visibility check, which would ray-cast every sequence first (a redrawn
+    sequence's events may differ). The frames this benchmark renders are noise_world's."""
+    from hsuav.generator.plan import ScenePlan
     from hsuav.generator.planner import plan_dataset
-    from hsuav.generator.specs import load_dataset
+    from hsuav.generator.render import RenderQuality
+    from hsuav.generator.specs import load_background, load_dataset
 
-    still = total = 0
-    for p in plan_dataset(load_dataset(config)):
-        if "camera_track" not in {e.type for e in p.events}:
-            still += p.frames
+    spec = load_dataset(config)
+    cv = total = 0
+    areas = 0.0
+    bgs: dict = {}
+    frame = spec.camera.width * spec.camera.height
+    for p in plan_dataset(spec):
+        bg = bgs.setdefault(p.background, load_background(f"backgrounds/{p.background}.yaml"))
+        sp = ScenePlan(p, spec, bg, RenderQuality.preset("default"))
+        cv += len(sp.still_keys)
         total += p.frames
-    return still / total, total
+        areas += sum(
+            (x1 - x0) * (y1 - y0) / frame for x0, y0, x1, y1 in sp.shift_windows().values()
+        )
+    return cv / total, total, areas / total
 
 
 def steady_moving_s(mi, bg: str, quality, w: int, h: int, seed: int) -> float:
@@ -75,7 +89,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=2, help="sequences per background and preset")
     ap.add_argument("--presets", default="legacy,draft,default,high,spectral")
     ap.add_argument("--backgrounds", default=",".join(BGS))
-    ap.add_argument("--sequence-frames", type=int, default=150)
+    ap.add_argument(
+        "--sequence-frames",
+        type=int,
+        default=0,
+        help="amortise each clean background over this many frames (default 0: over the paper "
+        "mix, by the clean-background frame areas per frame of datasets/paper.yaml)",
+    )
     ap.add_argument("--variant", default=None, help="e.g. cuda_ad_spectral (GPU mode)")
     ap.add_argument("--threads", type=int, default=0, help="Dr.Jit threads (0: all cores)")
     ap.add_argument("--modes", default=None, help="moving,still,shifted (default: the preset's)")
@@ -105,13 +125,24 @@ def main() -> None:
         dr.set_thread_count(args.threads)
     presets = args.presets.split(",")
     bgs = args.backgrounds.split(",")
-    share, paper_frames = still_share()
+    share, paper_frames, areas_per_frame = still_share()
     print(f"{w}x{h}, {mi.variant()}, {args.seeds} sequences per background and preset; "
-          "control-variate share (still, pan, jitter) of datasets/paper.yaml frames: "
-          f"{share:.1%}")  # fmt: skip
+          "control-variate share of datasets/paper.yaml frames at default: "
+          f"{share:.1%}, clean-background frame areas per frame {areas_per_frame:.4f}")  # fmt: skip
     head = (f"{'background':<10}{'preset':<9}{'seed':>5} {'mode':<7}{'bands med':>10}"
             f"{'bands p95':>10}{'pan med':>9}{'pan p95':>9}{'s/frame':>9}  budget")  # fmt: skip
     print(head, flush=True)
+
+    def clean_share(r: dict) -> float:
+        """A control-variate frame's share of clean-background seconds: per frame area, times
+        the paper mix's clean-background frame areas per frame (--sequence-frames given: one
+        window of the measured size per that many frames)."""
+        if "clean_background_s" not in r:
+            return 0.0
+        if args.sequence_frames:
+            return r["clean_background_s"] / args.sequence_frames
+        return r["clean_background_s"] / r["window_area"] * areas_per_frame
+
     spf: dict[tuple[str, str, str], list[float]] = {}
     worst: dict[tuple[str, str, str], float] = {}
     figs: dict[tuple[str, str, str], list[dict]] = {}
@@ -123,7 +154,7 @@ def main() -> None:
                 if args.warm and "moving" in res:
                     res["moving"]["frame_s"] = steady_moving_s(mi, bg, q, w, h, seed)
                 for mode, r in res.items():
-                    s = r["frame_s"] + r.get("clean_background_s", 0.0) / args.sequence_frames
+                    s = r["frame_s"] + clean_share(r)
                     p95 = max(r["bands_p95"], r["pan_p95"])
                     spf.setdefault((name, mode, bg), []).append(s)
                     figs.setdefault((bg, name, mode), []).append(r)

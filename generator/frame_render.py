@@ -183,12 +183,14 @@ def scene_noise(
     modes: tuple[str, ...] | None = None,
 ) -> dict[str, dict]:
     """Render noise and cost of one lit frame of `background` (noise_world) at `quality`, per
-    mode: 'moving' (plain, as a tracking camera renders) and, for presets with a
+    mode: 'moving' (plain, as every frame of a preset without the control variate renders) and,
+    for presets with a
     still-background control variate, 'still' (a still camera) and 'shifted' (a frame in the
     middle of a pan with tripod shake, SHIFTED_EVENTS: the control variate at an image shift,
     its clean background over the pan's whole window). Each entry: NoiseRatio.to_dict() plus
     'frame_s' (seconds per frame, kernels compiled), 'shift_px' (the frame's image shift) and
-    for 'still' and 'shifted' 'clean_background_s' (the once-per-pose clean render)."""
+    for 'still' and 'shifted' 'clean_background_s' (the once-per-pose clean render) and
+    'window_area' (its window in frame areas: its cost scales with it)."""
     import time
 
     world = noise_world(mi, background, quality, width, height, seed)
@@ -208,6 +210,8 @@ def scene_noise(
             w.apply(times[0], k)
             w.static.prepare(w.still_keys[k], ("cube", "pan"), seed)
             extra["clean_background_s"] = time.perf_counter() - t0
+            x0, y0, x1, y1 = w.static.window(w.still_keys[k])
+            extra["window_area"] = (x1 - x0) * (y1 - y0) / (width * height)
         films = render_frame(w, k, times, seed, ("cube", "pan"), 0, still=still)
         t0 = time.perf_counter()
         other = render_frame(w, k, times, seed, ("cube", "pan"), 1, still=still)

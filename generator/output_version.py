@@ -56,7 +56,10 @@ from hsuav.identity import IdentityError
 # offset in 0.5-px steps, CameraPointing.image_shift) instead of a turn of the boresight, so
 # ground truth of pan and jitter sequences moves with the new model; their frames take the
 # clean-background control variate (default/high), its clean background rendered once over
-# the pan's whole window (super-resolved 2x2 on the cube where a shift is a half pixel).
+# the pan's whole window (super-resolved 2x2 on the cube where a shift is a half pixel). Camera
+# tracking is an image shift too (its frames take the control variate while the shift window
+# stays within plan.MAX_WINDOW_AREA frames); default and spectral render 16 clean-background
+# renders per half (was 8), high 64 (was 32).
 OUTPUT_VERSION = 6
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 

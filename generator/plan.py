@@ -21,7 +21,7 @@ Events (hsuav.generator.specs.Event) and how they act:
   distractor      a second UAV near the target's path, or a few birds crossing near it
   camera_pan      the view turns by (yaw_fov, pitch_fov) fields of view over the window, as an
                   image shift (hsuav.generator.trajectory.CameraPointing)
-  camera_track    the operator follows the target with a 0.4 s lag
+  camera_track    the operator follows the target with a 0.4 s lag, as an image shift
   camera_jitter   tripod shake, 0.3 px rms per frame, an image shift in 0.5-px steps
   hover, dash, approach   shape the trajectory (hsuav.generator.trajectory.plan_waypoints)
 """
@@ -53,6 +53,11 @@ from hsuav.generator.trajectory import (
 )
 
 MIN_STILL = 8  # frames a camera pose must hold to get a clean background of its own
+MAX_WINDOW_AREA = 4.0
+"""Largest clean-background window, in frame areas (a tracking sequence's shifts can sweep far):
+beyond it the pose's frames render plain. Its clean background costs the window's area in
+samples (at 4 frames, about 4 x 16 x 256 cube spp per frame pixel, once per sequence) and
+holds 2 x 2 x 25 float32 channels per sub-pixel per light pass in memory."""
 
 
 @dataclass
@@ -343,7 +348,8 @@ class ScenePlan:
     # ------------------------------------------------------------------------------------------
     def _still_poses(self, quality: RenderQuality) -> dict[int, tuple]:
         """{frame: pose key} for frames whose camera holds a pose that at least MIN_STILL
-        frames share (their background is rendered once per pose: static_background)."""
+        frames share (their background is rendered once per pose: static_background), while
+        the window their image shifts cover stays within MAX_WINDOW_AREA frames."""
         if not quality.static_background:
             return {}
         keys = {}
@@ -354,21 +360,31 @@ class ScenePlan:
         counts: dict[tuple, int] = {}
         for key in keys.values():
             counts[key] = counts.get(key, 0) + 1
-        return {k: key for k, key in keys.items() if counts[key] >= MIN_STILL}
+        keys = {k: key for k, key in keys.items() if counts[key] >= MIN_STILL}
+        cfg = self.cam.config
+        too_big = {
+            key
+            for key, (x0, y0, x1, y1) in self._windows(keys).items()
+            if (x1 - x0) * (y1 - y0) > MAX_WINDOW_AREA * cfg.width * cfg.height
+        }
+        return {k: key for k, key in keys.items() if key not in too_big}
 
-    def shift_windows(self) -> dict[tuple, tuple[float, float, float, float]]:
-        """{still pose key: (x0, y0, x1, y1)}: the band-grid pixel window that covers the frame
-        at every image shift its frames take (every sub-frame), in the unshifted frame's pixel
-        coordinates (x0 <= 0, x1 >= width): what its clean background must cover."""
+    def _windows(self, keys: dict[int, tuple]) -> dict[tuple, tuple[float, float, float, float]]:
         cfg = self.cam.config
         out: dict[tuple, tuple[float, float, float, float]] = {}
-        for k, key in self.still_keys.items():
+        for k, key in keys.items():
             for t in self.subframe_times(k):
                 dx, dy = self.pointing.image_shift(t)
                 x0, y0, x1, y1 = out.get(key, (0.0, 0.0, float(cfg.width), float(cfg.height)))
                 out[key] = (min(x0, dx), min(y0, dy), max(x1, cfg.width + dx),
                             max(y1, cfg.height + dy))  # fmt: skip
         return out
+
+    def shift_windows(self) -> dict[tuple, tuple[float, float, float, float]]:
+        """{still pose key: (x0, y0, x1, y1)}: the band-grid pixel window that covers the frame
+        at every image shift its frames take (every sub-frame), in the unshifted frame's pixel
+        coordinates (x0 <= 0, x1 >= width): what its clean background must cover."""
+        return self._windows(self.still_keys)
 
     def frame_time(self, k: int) -> float:
         return k / self.fps

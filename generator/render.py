@@ -198,9 +198,11 @@ class RenderQuality(BaseModel):
 # Counts chosen from benchmarks/bench_noise_budget.py and bench_noise_sources.py (docs/generator.md
 # has the tables). Moving cameras: sun and sky passes have about equal p95 at equal counts, so
 # equal counts; ldsampler beats independent (3x lower MC std), multijitter and stratified at 64
-# spp. Still cameras: the p95 follows the clean background's own noise down to about 0.2
-# (building 128x68: 0.39 / 0.28 / 0.20 with 2 / 4 / 8 renders per half), hence 8 renders per half
-# for `default` and 32 for `high` (1/sqrt scaling to about 0.1).
+# spp. Control-variate frames (every frame of a sequence whose shifts stay within
+# plan.MAX_WINDOW_AREA): the p95 follows the clean background's own noise (building 128x68:
+# 0.39 / 0.28 / 0.20 with 2 / 4 / 8 renders per half). With session 5-7's building clutter 8
+# renders per half left building still frames at 0.24-0.38 (96x51, two sequences), hence 16 for
+# `default` and `spectral`, and 64 for `high` (1/sqrt scaling toward 0.1).
 PRESETS: dict[str, dict[str, Any]] = {
     # the published default before the light split: one scene, both emitters, ldsampler 256
     "legacy": dict(light="combined", cube_sun_spp=256, cube_sky_spp=0, pan_sun_spp=16,
@@ -211,18 +213,18 @@ PRESETS: dict[str, dict[str, Any]] = {
                   pan_sky_spp=1, max_depth=3, pass_seeds="independent"),
     "default": dict(cube_sun_spp=64, cube_sky_spp=64, pan_sun_spp=16, pan_sky_spp=16,
                     static_background=True, still_divisor=4, background_spp=256,
-                    background_renders=8, budget_p95=0.3),
+                    background_renders=16, budget_p95=0.3),
     "high": dict(cube_sun_spp=256, cube_sky_spp=256, pan_sun_spp=64, pan_sky_spp=64,
                  static_background=True, still_divisor=4, background_spp=256,
-                 background_renders=32, budget_p95=0.1),
+                 background_renders=64, budget_p95=0.1),
     # ours: hsuav.generator.spectral_path, 4 wavelength quads per path on the cube (16
     # wavelengths), 1 on the pan, whose noise is path geometry: with the cube's p95 halved the
     # pan at 16 + 16 held the worst p95 of a moving frame, hence 64 + 64. The clean background
-    # keeps default's 8 renders per half: with 4 the pan's still-frame p95 rose to 0.25-0.28
+    # keeps default's renders per half: with 4 the pan's still-frame p95 rose to 0.25-0.28
     # (building, tile, glass; docs/generator.md has the measurements)
     "spectral": dict(cube_sun_spp=64, cube_sky_spp=64, pan_sun_spp=64, pan_sky_spp=64,
                      static_background=True, still_divisor=4, background_spp=256,
-                     background_renders=8, budget_p95=0.3, integrator="spectral_path",
+                     background_renders=16, budget_p95=0.3, integrator="spectral_path",
                      quads=4),
 }  # fmt: skip
 QUALITY_NAMES = tuple(PRESETS)

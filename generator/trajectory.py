@@ -323,22 +323,23 @@ a multiple of it lands on the clean background's super-resolved grid exactly
 
 
 class CameraPointing:
-    """Where the camera looks over time: a boresight (base pose, or following the target) and
-    an image shift for pans and tripod jitter.
+    """Where the camera looks over time: the base pose and an image shift for tracking, pans
+    and tripod jitter.
 
     pans: list of (t0, t1, d_yaw, d_pitch): smooth (cosine-eased) turns by the given radians.
-    jitter_rad: rms per-frame shake (white, seeded). track: the boresight follows `track_traj`
-    with a first-order lag of `track_lag_s`, the operator keeping the target near the centre.
+    jitter_rad: rms per-frame shake (white, seeded). track: the view follows `track_traj` with
+    a first-order lag of `track_lag_s`, the operator keeping the target near the centre.
 
-    Pans and jitter are modelled as a shift of the sensor in the image plane (a principal-point
-    offset, quantised to SHIFT_QUANTUM_PX), not as a rotation of the boresight: the window
+    Tracking, pans and jitter are modelled as a shift of the sensor in the image plane (a
+    principal-point offset, quantised to SHIFT_QUANTUM_PX), not as a rotation: the window
     centre moves to the pixel where the turned boresight would land on the unturned image plane.
     For a turn by theta a rotation moves a point at field angle phi by f (tan(phi + theta) -
     tan(phi)) against the shift's f tan(theta): for tripod shake (0.3 px) that differs by
     0.002 px at the frame's edge, for the planner's largest pan (0.5 of an 8.6-degree field at
-    75 mm, 409 px) by up to 2.3 px at the far edge (1.1 % of its 205-px sweep). In exchange
-    every frame of a pan or shake sequence sees one radiance field on one image plane, so its
-    background is rendered once, clean (hsuav.generator.static_background).
+    75 mm, 409 px) by up to 2.3 px at the far edge (1.1 % of its 205-px sweep); tracking turns
+    as far as the target's path, which waypoints draw within about +-0.5 of the field (0.85 when
+    it leaves the view). In exchange every frame of a sequence sees one radiance field on one
+    image plane, so its background is rendered once, clean (hsuav.generator.static_background).
 
     `focal_px`: the band grid's focal length in pixels (PinholeProjector.f). Shifts are in
     band-grid pixels, +x right, +y down; a world point that projects to (u, v) without the
@@ -377,15 +378,18 @@ class CameraPointing:
         return dy, dp
 
     def boresight(self, t: float) -> tuple[float, float]:
-        """(yaw, pitch) of the sensor's optical axis at t, radians: the base pose or the
-        lagged line of sight to the tracked target."""
-        if self.track_traj is None:
-            return self.yaw0, self.pitch0
-        return angles_of(self.track_traj.position(max(t - self.track_lag_s, 0.0)) - self.cam_pos)
+        """(yaw, pitch) of the sensor's optical axis, radians: the base pose at every t (pans,
+        jitter and tracking are image shifts)."""
+        return self.yaw0, self.pitch0
 
     def turn(self, t: float) -> tuple[float, float]:
-        """(d_yaw, d_pitch) of pans and jitter at t, radians (what image_shift turns into px)."""
+        """(d_yaw, d_pitch) of tracking, pans and jitter at t, radians, from the base pose
+        (what image_shift turns into px). Tracking: the lagged line of sight to the target."""
         dy, dp = self._eased(t)
+        if self.track_traj is not None:
+            lagged = max(t - self.track_lag_s, 0.0)
+            yaw, pitch = angles_of(self.track_traj.position(lagged) - self.cam_pos)
+            dy, dp = dy + yaw - self.yaw0, dp + pitch - self.pitch0
         if self.jitter_rad > 0:
             k = int(round(t * self.fps))
             j = np.random.default_rng([self.seed, k, 0x71]).standard_normal(2) * self.jitter_rad

@@ -168,3 +168,42 @@ def test_pan_and_jitter_world_masks_follow_the_shifted_ground_truth():
         drawn[ys[keep] + sy, xs[keep] + sx] = True
         # open sky, nothing in front: same centre-sampling rule, so the same pixels
         assert mask.sum() >= 3 and (drawn != mask).sum() <= 1
+
+
+def test_tracking_is_an_image_shift_and_oversized_windows_render_plain():
+    from hsuav.generator.plan import MAX_WINDOW_AREA, ScenePlan
+    from hsuav.generator.specs import Event, SequencePlan, load_background, load_dataset
+
+    spec = load_dataset("tests/data/tiny.yaml")
+    spec = spec.model_copy(
+        update={"camera": spec.camera.model_copy(update={"width": 64, "height": 34})}
+    )
+    bg = load_background("backgrounds/sky.yaml")
+    default = RenderQuality.preset("default")
+
+    def plan(events):
+        return SequencePlan(
+            id="cam", background="sky", frames=40, seed=5, uav_type="quadcopter",
+            waypoints=[(0.0, -0.35, 0.0, 40.0), (1.56, 0.35, 0.0, 40.0)], events=events,
+        )  # fmt: skip
+
+    track = ScenePlan(plan([Event(type="camera_track", start=0, end=39)]), spec, bg, default)
+    assert sorted(track.still_keys) == list(range(40))  # one pose: all through the control variate
+    # the window centre sits where the target was 0.4 s before (the operator's lag), on the
+    # unshifted image plane, to the shift quantum; the content moves by the shift
+    fixed = ScenePlan(plan([]), spec, bg, default)
+    for k in (15, 39):
+        t = track.frame_time(k)
+        dx, dy = track.pointing.image_shift(t)
+        lagged = fixed.projector(t).project(track.target.traj.position(max(t - 0.4, 0.0))[None])
+        assert abs(lagged[0, 0] - (32 + dx)) <= SHIFT_QUANTUM_PX / 2 + 1e-9
+        assert abs(lagged[0, 1] - (17 + dy)) <= SHIFT_QUANTUM_PX / 2 + 1e-9
+        p = track.target.traj.position(t)[None]
+        shifted, unshifted = track.projector(t).project(p)[0], fixed.projector(t).project(p)[0]
+        np.testing.assert_allclose(shifted, unshifted - (dx, dy), atol=1e-9)
+    ((x0, y0, x1, y1),) = track.shift_windows().values()
+    assert 1.0 < (x1 - x0) * (y1 - y0) / (64 * 34) <= MAX_WINDOW_AREA
+    # a pan by 2 x 1 fields of view: its window exceeds MAX_WINDOW_AREA, its frames render plain
+    pan = Event(type="camera_pan", start=5, end=30, params={"yaw_fov": 2.0, "pitch_fov": 1.0})
+    wide = ScenePlan(plan([pan]), spec, bg, default)
+    assert wide.still_keys == {} and wide.shift_windows() == {}
