@@ -15,13 +15,14 @@ and the pan's p95) and seconds per frame (clean background amortised per frame a
 code's clean-background frame areas per frame of datasets/paper.yaml: one frame area per pose
 for code before the image shift, the poses' shift windows after).
 
-The paper mix weights the code's modes by its own share of control-variate frames in
-datasets/paper.yaml: counted on its ScenePlans (frames in still_keys) where the code has them,
-else by the rule of the code before plan.py (frames of jitter or tracking sequences and of pan
-windows render plain). At the budget, a mode whose p95 is over it is priced at s x (p95 /
-budget)^2 (MC variance ~ 1 / samples; fixed per-frame work does not scale, which flatters the
-noisier code slightly), one under it as it is. Printed per background and code: the mix as
-rendered, the mix at the budget, and each code's at-budget figure over the first code's.
+The paper mix weights the code's modes by its own shares of datasets/paper.yaml's frames: on
+its ScenePlans where the code has shift windows (bench_noise_budget.paper_modes), else by the
+rule of the code before plan.py (frames of jitter or tracking sequences and of pan windows render
+plain). At the budget each sensor's seconds are priced at (its p95 / budget)^2 where over it
+(bench_noise_budget.frame_cost: MC variance ~ 1 / samples; fixed per-frame work does not scale,
+which over-prices the noisier code slightly; per-sensor seconds from kind_timed). Printed per
+background and code: the mix as rendered, the mix at the budget, and each code's at-budget
+figure over the first code's.
 """
 
 from __future__ import annotations
@@ -34,64 +35,55 @@ import sys
 import tempfile
 from pathlib import Path
 
-CV_MODES = ("still", "shifted")
 MIN_STILL = 8  # frames a pose must hold for its clean background (every code so far)
 
 
 def share_worker() -> dict:
-    """Control-variate share, frames and clean-background frame areas per frame of
-    datasets/paper.yaml under the imported code (module docstring)."""
-    from hsuav.generator.planner import plan_dataset
-    from hsuav.generator.specs import load_background, load_dataset
-
-    spec = load_dataset("datasets/paper.yaml")
-    plans = plan_dataset(spec)
-    cv = total = 0
-    areas = 0.0
-    frame = spec.camera.width * spec.camera.height
+    """How datasets/paper.yaml's frames render under the imported code (bench_noise_budget.
+    paper_modes where the code has ScenePlan with shift windows; before plan.py, the events
+    rule: frames of jitter or tracking sequences and of pan windows render plain, each still
+    run of MIN_STILL frames or more is one pose whose window is the frame)."""
     import hsuav.generator
 
     home = Path(hsuav.generator.__file__).resolve().parent
     try:  # an editable install's finder may supply a module the code under test lacks
         from hsuav.generator import plan
 
-        ScenePlan = plan.ScenePlan if Path(plan.__file__).resolve().parent == home else None
+        if Path(plan.__file__).resolve().parent != home or not hasattr(plan, "MAX_WINDOW_AREA"):
+            raise ImportError("no shift windows in this code")
+        from bench_noise_budget import paper_modes
+
+        return paper_modes() | {"rule": "plan"}
     except ImportError:
-        ScenePlan = None
-    bgs: dict = {}
-    for p in plans:
+        pass
+    from hsuav.generator.planner import plan_dataset
+    from hsuav.generator.specs import load_dataset
+
+    still = total = poses = 0
+    for p in plan_dataset(load_dataset("datasets/paper.yaml")):
         total += p.frames
-        if ScenePlan is None:
-            types = {e.type for e in p.events}
-            moving = [bool(types & {"camera_jitter", "camera_track"})] * p.frames
-            for e in p.events:
-                if e.type == "camera_pan":
-                    moving[e.start : e.end + 1] = [True] * (e.end + 1 - e.start)
-            runs, n = [], 0  # still runs: one pose each, the frame's own window
-            for m in moving + [True]:
-                if m:
-                    runs, n = runs + [n] if n else runs, 0
-                else:
-                    n += 1
-            cv += sum(r for r in runs if r >= MIN_STILL)
-            areas += sum(1 for r in runs if r >= MIN_STILL)
-        else:
-            bg = bgs.setdefault(p.background, load_background(f"backgrounds/{p.background}.yaml"))
-            sp = ScenePlan(p, spec, bg)
-            cv += len(sp.still_keys)
-            wins = sp.shift_windows().values() if hasattr(sp, "shift_windows") else []
-            areas += sum((x1 - x0) * (y1 - y0) / frame for x0, y0, x1, y1 in wins)
-    return {
-        "share": cv / total,
-        "frames": total,
-        "areas_per_frame": areas / total,
-        "rule": "plan" if ScenePlan else "events",
-    }
+        types = {e.type for e in p.events}
+        moving = [bool(types & {"camera_jitter", "camera_track"})] * p.frames
+        for e in p.events:
+            if e.type == "camera_pan":
+                moving[e.start : e.end + 1] = [True] * (e.end + 1 - e.start)
+        run = 0
+        for m in moving + [True]:
+            if not m:
+                run += 1
+                continue
+            if run >= MIN_STILL:
+                still, poses = still + run, poses + 1
+            run = 0
+    weights = {"still": still / total, "moving": 1 - still / total}
+    return {"frames": total, "weights": weights, "areas_per_frame": poses / total, "rule": "events"}
 
 
 def noise_worker(background: str, size: str, seed: int) -> dict:
-    """scene_noise of the imported code at its default preset, every mode it has."""
+    """scene_noise of the imported code at its default preset, every mode it has, with
+    per-sensor seconds (bench_noise_budget.kind_timed)."""
     import drjit as dr
+    from bench_noise_budget import kind_timed
 
     import hsuav.generator
     from hsuav.generator import mitsuba_setup
@@ -101,9 +93,9 @@ def noise_worker(background: str, size: str, seed: int) -> dict:
     mi = mitsuba_setup.load()
     dr.set_thread_count(1)
     w, h = (int(v) for v in size.split("x"))
-    res = scene_noise(mi, background, RenderQuality.preset("default"), w, h, seed=seed)
-    keep = ("bands_median", "bands_p95", "pan_median", "pan_p95", "frame_s", "clean_background_s",
-            "window_area")  # fmt: skip
+    res = kind_timed(scene_noise)(mi, background, RenderQuality.preset("default"), w, h, seed=seed)
+    keep = ("bands_median", "bands_p95", "pan_median", "pan_p95", "frame_s", "window_area",
+            "clean_background_s", "cube_s", "pan_s", "clean_cube_s", "clean_pan_s")  # fmt: skip
     out = {m: {k: r[k] for k in keep if k in r} for m, r in res.items()}
     return {"code": str(Path(hsuav.generator.__file__).resolve().parent), "modes": out}
 
@@ -121,31 +113,6 @@ def run(site: Path, *args: str) -> dict:
     return got
 
 
-def per_frame(r: dict, areas_per_frame: float) -> float:
-    """Seconds of one frame of mode result `r`, its clean background amortised per frame area
-    over the paper mix's clean-background frame areas per frame."""
-    clean = r.get("clean_background_s", 0.0) / r.get("window_area", 1.0)
-    return r["frame_s"] + clean * areas_per_frame
-
-
-def mix(modes: dict, shares: dict, budget: float | None) -> float:
-    """Paper-mix s/frame; with `budget`, modes over it priced at (p95 / budget)^2."""
-    share, areas = shares["share"], shares["areas_per_frame"]
-
-    def cost(names: tuple[str, ...]) -> float | None:
-        rs = [modes[m] for m in names if m in modes]
-        if not rs:
-            return None
-        s = sum(per_frame(r, areas) for r in rs) / len(rs)
-        p95 = max(max(r["bands_p95"], r["pan_p95"]) for r in rs)
-        return s * max(1.0, (p95 / budget) ** 2) if budget else s
-
-    cv, mov = cost(CV_MODES), cost(("moving",))
-    if cv is None or share >= 1.0:
-        return mov if cv is None else cv
-    return share * cv + (1 - share) * mov
-
-
 def main() -> None:
     if len(sys.argv) >= 2 and sys.argv[1] == "--worker":
         args = sys.argv[2:]
@@ -159,6 +126,8 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=0.3)
     ap.add_argument("--seeds", type=int, default=1, help="sequences per background and code")
     args = ap.parse_args()
+    from bench_noise_budget import frame_cost, mix_cost
+
     codes = [(c.split("=", 1)[0], Path(c.split("=", 1)[1])) for c in args.code]
     if len(codes) < 2 or any(not s.is_dir() for _, s in codes):
         raise SystemExit("--code LABEL=SITE: two or more existing install folders")
@@ -166,8 +135,9 @@ def main() -> None:
     for label, site in codes:
         shares[label] = run(site, "share")
         sh = shares[label]
-        print(f"{label}: control-variate share of paper.yaml frames {sh['share']:.1%}, "
-              f"clean-background frame areas per frame {sh['areas_per_frame']:.4f} "
+        print(f"{label}: paper.yaml frames "
+              + ", ".join(f"{m} {v:.1%}" for m, v in sh["weights"].items())
+              + f"; clean-background frame areas per frame {sh['areas_per_frame']:.4f} "
               f"(rule: {sh['rule']})", flush=True)  # fmt: skip
     print(f"\n{args.size}, default preset, budget p95 <= {args.budget}; worst p95 = max of the "
           "bands' and the pan's; s/frame per mode (clean background amortised)")  # fmt: skip
@@ -179,12 +149,13 @@ def main() -> None:
         for seed in range(1, args.seeds + 1):
             for label, site in order:
                 got = run(site, bg, args.size, str(seed))["modes"]
-                as_is = mix(got, shares[label], None)
-                at = mix(got, shares[label], args.budget)
+                sh = shares[label]
+                as_is = mix_cost(got, sh["weights"], sh["areas_per_frame"])
+                at = mix_cost(got, sh["weights"], sh["areas_per_frame"], args.budget)
                 rows.setdefault((bg, label), []).append((as_is, at))
                 desc = "  ".join(
                     f"{m} {max(r['bands_p95'], r['pan_p95']):.2f}/"
-                    f"{per_frame(r, shares[label]['areas_per_frame']):.2f}"
+                    f"{frame_cost(r, sh['areas_per_frame']):.2f}"
                     for m, r in got.items()
                 )
                 print(f"{bg:<10}{label:<6}{seed:>5}  {desc}", flush=True)

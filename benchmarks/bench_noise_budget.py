@@ -18,9 +18,10 @@ frame areas per frame (tracking, pans and jitter widen the windows), or over --s
 frames. Seconds are per frame; without --warm the timed draw of a new scene includes one
 kernel compile (steady_moving_s), with it moving frames are timed with compiled kernels.
 
-The paper mix weights the modes by the share of control-variate frames in datasets/paper.yaml's
-plans at default; the at-budget table prices every frame at the budget (modes over
-it scaled by (p95 / budget)^2: MC variance ~ 1 / samples). `legacy` is the published default
+The paper mix weights the modes by their shares of datasets/paper.yaml's frames at default
+(paper_modes: still, shifted, moving; legacy renders every frame moving); the at-budget rows
+price each sensor's seconds at (its p95 / budget)^2 where over the budget (frame_cost: MC
+variance ~ 1 / samples; per-sensor seconds from kind_timed). `legacy` is the published default
 before the light split (one scene, both emitters, ldsampler 256 / pan 16); `spectral` is ours
 (hsuav.generator.spectral_path: default's counts, 16 wavelengths per cube path).
 """
@@ -35,33 +36,123 @@ import numpy as np
 BGS = ("building", "tile", "glass", "sky", "wood")
 
 
-def still_share(config: str = "datasets/paper.yaml") -> tuple[float, int, float]:
-    """(share of frames rendered through the control variate, total frames, clean-background
-    frame areas per frame) of a config's plans at the default preset: the frames in each
-    ScenePlan's still_keys (every frame whose pose's shift window stays within
-    plan.MAX_WINDOW_AREA), and the summed window areas of their poses over all frames (what the
-    clean backgrounds cost, amortised). Counted on the plans as drawn (planner.plan_dataset),
-    without the visibility check, which would ray-cast every sequence first (a redrawn
-    sequence's events may differ). The frames this benchmark renders are noise_world's."""
+def paper_modes(config: str = "datasets/paper.yaml") -> dict:
+    """How a config's frames render at the default preset: {"frames": total, "weights": {mode:
+    share of frames}, "areas_per_frame": clean-background frame areas per frame}. 'still':
+    frames of a pose whose window is the frame itself, 'shifted': of a pose with image shifts
+    (tracking, pans, jitter), 'moving': frames outside every ScenePlan.still_keys (a pose whose
+    window exceeds plan.MAX_WINDOW_AREA, or held for fewer than MIN_STILL frames). Counted on
+    the plans as drawn (planner.plan_dataset), without the visibility check, which would
+    ray-cast every sequence first (a redrawn sequence's events may differ)."""
     from hsuav.generator.plan import ScenePlan
     from hsuav.generator.planner import plan_dataset
     from hsuav.generator.render import RenderQuality
     from hsuav.generator.specs import load_background, load_dataset
 
     spec = load_dataset(config)
-    cv = total = 0
+    cam = spec.camera
+    counts = {"still": 0, "shifted": 0, "moving": 0}
     areas = 0.0
     bgs: dict = {}
-    frame = spec.camera.width * spec.camera.height
     for p in plan_dataset(spec):
         bg = bgs.setdefault(p.background, load_background(f"backgrounds/{p.background}.yaml"))
         sp = ScenePlan(p, spec, bg, RenderQuality.preset("default"))
-        cv += len(sp.still_keys)
-        total += p.frames
-        areas += sum(
-            (x1 - x0) * (y1 - y0) / frame for x0, y0, x1, y1 in sp.shift_windows().values()
-        )
-    return cv / total, total, areas / total
+        wins = sp.shift_windows()
+        for key in sp.still_keys.values():
+            counts["shifted" if wins[key].area(cam.width, cam.height) > 1.0 else "still"] += 1
+        counts["moving"] += p.frames - len(sp.still_keys)
+        areas += sum(w.area(cam.width, cam.height) for w in wins.values())
+    total = sum(counts.values())
+    weights = {m: n / total for m, n in counts.items()}
+    return {"frames": total, "weights": weights, "areas_per_frame": areas / total}
+
+
+def kind_timed(scene_noise):
+    """scene_noise with per-sensor seconds: every mode result gains cube_s and pan_s (its timed
+    second draw, one sensor at a time) and, with a clean background, clean_cube_s and
+    clean_pan_s, so that a preset is priced at the budget by each sensor's own p95 (frame_cost).
+    Works on any generator commit whose scene_noise renders through frame_render.render_frame
+    and StaticBackground.prepare (patched for the call)."""
+    import time
+
+    from hsuav.generator import frame_render, static_background
+
+    events: list[tuple[str, dict]] = []
+    render_frame, prepare = frame_render.render_frame, static_background.StaticBackground.prepare
+
+    def timed_render(world, k, times, seed, kinds, draw, *a, **kw):
+        if draw != 1:
+            return render_frame(world, k, times, seed, kinds, draw, *a, **kw)
+        out, secs = {}, {}
+        for kind in kinds:
+            t0 = time.perf_counter()
+            out.update(render_frame(world, k, times, seed, (kind,), draw, *a, **kw))
+            secs[kind] = time.perf_counter() - t0
+        events.append(("draw", secs))
+        return out
+
+    def timed_prepare(self, key, kinds, seed):
+        secs = {}
+        for kind in kinds:
+            t0 = time.perf_counter()
+            prepare(self, key, (kind,), seed)
+            secs[kind] = time.perf_counter() - t0
+        events.append(("clean", secs))
+
+    def run(*args, **kwargs) -> dict:
+        events.clear()
+        frame_render.render_frame = timed_render
+        static_background.StaticBackground.prepare = timed_prepare
+        try:
+            res = scene_noise(*args, **kwargs)
+        finally:
+            frame_render.render_frame = render_frame
+            static_background.StaticBackground.prepare = prepare
+        todo = iter(events)
+        for r in res.values():  # per mode, in order: its clean render (if any), its draws
+            kind, secs = next(todo)
+            if kind == "clean":
+                r["clean_cube_s"], r["clean_pan_s"] = secs["cube"], secs["pan"]
+                kind, secs = next(todo)
+            r["cube_s"], r["pan_s"] = secs["cube"], secs["pan"]
+        return res
+
+    return run
+
+
+def frame_cost(
+    r: dict, areas_per_frame: float, budget: float | None = None, sequence_frames: int = 0
+) -> float:
+    """Seconds of one frame of mode result `r`: each sensor's render plus its clean background
+    amortised per frame area over `areas_per_frame` (or over `sequence_frames` frames). With
+    `budget`, each sensor's part priced at max(1, (its p95 / budget)^2): the samples it would
+    need to meet the budget (MC variance ~ 1 / samples; fixed per-frame work does not scale,
+    so a noisy sensor is slightly over-priced)."""
+
+    def amortised(clean_s: float) -> float:
+        if sequence_frames:
+            return clean_s / sequence_frames
+        return clean_s / r.get("window_area", 1.0) * areas_per_frame
+
+    def price(p95: float) -> float:
+        return max(1.0, (p95 / budget) ** 2) if budget else 1.0
+
+    if "cube_s" not in r:  # no per-sensor times: the whole frame at the worse sensor's price
+        total = r["frame_s"] + amortised(r.get("clean_background_s", 0.0))
+        return total * price(max(r["bands_p95"], r["pan_p95"]))
+    cube = r["cube_s"] + amortised(r.get("clean_cube_s", 0.0))
+    pan = r["pan_s"] + amortised(r.get("clean_pan_s", 0.0))
+    return cube * price(r["bands_p95"]) + pan * price(r["pan_p95"])
+
+
+def mix_cost(results: dict, weights: dict, areas: float, budget=None, seq_frames: int = 0) -> float:
+    """Paper-mix seconds per frame of one (background, preset): the modes' frame_cost weighted
+    by `weights` (renormalised over the modes measured)."""
+    got = {m: w for m, w in weights.items() if m in results and w > 0}
+    if not got:
+        got = {m: 1.0 for m in results}
+    cost = sum(w * frame_cost(results[m], areas, budget, seq_frames) for m, w in got.items())
+    return cost / sum(got.values())
 
 
 def steady_moving_s(mi, bg: str, quality, w: int, h: int, seed: int) -> float:
@@ -125,120 +216,82 @@ def main() -> None:
         dr.set_thread_count(args.threads)
     presets = args.presets.split(",")
     bgs = args.backgrounds.split(",")
-    share, paper_frames, areas_per_frame = still_share()
+    paper = paper_modes()
+    weights, areas = paper["weights"], paper["areas_per_frame"]
+    noise = kind_timed(scene_noise)
     print(f"{w}x{h}, {mi.variant()}, {args.seeds} sequences per background and preset; "
-          "control-variate share of datasets/paper.yaml frames at default: "
-          f"{share:.1%}, clean-background frame areas per frame {areas_per_frame:.4f}")  # fmt: skip
-    head = (f"{'background':<10}{'preset':<9}{'seed':>5} {'mode':<7}{'bands med':>10}"
+          "datasets/paper.yaml at default: "
+          + ", ".join(f"{m} {v:.1%}" for m, v in weights.items())
+          + f" of frames, clean-background frame areas per frame {areas:.4f}")  # fmt: skip
+    head = (f"{'background':<10}{'preset':<9}{'seed':>5} {'mode':<8}{'bands med':>10}"
             f"{'bands p95':>10}{'pan med':>9}{'pan p95':>9}{'s/frame':>9}  budget")  # fmt: skip
     print(head, flush=True)
-
-    def clean_share(r: dict) -> float:
-        """A control-variate frame's share of clean-background seconds: per frame area, times
-        the paper mix's clean-background frame areas per frame (--sequence-frames given: one
-        window of the measured size per that many frames)."""
-        if "clean_background_s" not in r:
-            return 0.0
-        if args.sequence_frames:
-            return r["clean_background_s"] / args.sequence_frames
-        return r["clean_background_s"] / r["window_area"] * areas_per_frame
-
-    spf: dict[tuple[str, str, str], list[float]] = {}
-    worst: dict[tuple[str, str, str], float] = {}
-    figs: dict[tuple[str, str, str], list[dict]] = {}
+    results: dict[tuple[str, str], list[dict]] = {}  # (bg, preset) -> per seed {mode: result}
     for bg in bgs:
         for name in presets:
             q = RenderQuality.preset(name)
             for seed in range(1, args.seeds + 1):
-                res = scene_noise(mi, bg, q, w, h, seed=seed, modes=modes)
+                res = noise(mi, bg, q, w, h, seed=seed, modes=modes)
                 if args.warm and "moving" in res:
                     res["moving"]["frame_s"] = steady_moving_s(mi, bg, q, w, h, seed)
+                    res["moving"].pop("cube_s", None)  # the warm time is for both sensors
+                results.setdefault((bg, name), []).append(res)
                 for mode, r in res.items():
-                    s = r["frame_s"] + clean_share(r)
+                    s = frame_cost(r, areas, None, args.sequence_frames)
                     p95 = max(r["bands_p95"], r["pan_p95"])
-                    spf.setdefault((name, mode, bg), []).append(s)
-                    figs.setdefault((bg, name, mode), []).append(r)
-                    worst[(name, mode, bg)] = max(worst.get((name, mode, bg), 0.0), p95)
                     verdict = (
                         "-"
                         if q.budget_p95 is None
                         else f"{'ok' if p95 <= q.budget_p95 else 'OVER'} <= {q.budget_p95}"
                     )
-                    print(f"{bg:<10}{name:<9}{seed:>5} {mode:<7}{r['bands_median']:>10.3f}"
+                    print(f"{bg:<10}{name:<9}{seed:>5} {mode:<8}{r['bands_median']:>10.3f}"
                           f"{r['bands_p95']:>10.3f}{r['pan_median']:>9.3f}{r['pan_p95']:>9.3f}"
                           f"{s:>9.2f}  {verdict}", flush=True)  # fmt: skip
+
+    def weights_of(name: str) -> dict:
+        return weights if RenderQuality.preset(name).static_background else {"moving": 1.0}
+
+    def mean_cost(bg: str, name: str, budget=None) -> float:
+        runs = results[(bg, name)]
+        c = [mix_cost(r, weights_of(name), areas, budget, args.sequence_frames) for r in runs]
+        return float(np.mean(c))
+
     print(f"\nper background over the {args.seeds} sequences: mean of the medians, worst p95, "
           "mean s/frame")  # fmt: skip
     print(head.replace(f"{'seed':>5} ", ""))
-    for (bg, name, mode), rs in figs.items():
-        bm, pm = (float(np.mean([r[k] for r in rs])) for k in ("bands_median", "pan_median"))
-        bp, pp = (max(r[k] for r in rs) for k in ("bands_p95", "pan_p95"))
-        print(f"{bg:<10}{name:<9}{mode:<7}{bm:>10.3f}{bp:>10.3f}{pm:>9.3f}{pp:>9.3f}"
-              f"{np.mean(spf[(name, mode, bg)]):>9.2f}")  # fmt: skip
-    print("\nseconds per frame averaged over the backgrounds (paper mix: moving and control-"
-          "variate frames (cv: mean of still and shifted) weighted by the control-variate share; "
-          "x legacy, x default: times faster than those, paper mix)")  # fmt: skip
-    print(f"{'preset':<9}{'moving':>9}{'cv':>9}{'paper mix':>11}{'x legacy':>10}"
-          f"{'x default':>11}{'worst p95':>11}{'paper.yaml h':>14}")  # fmt: skip
+    for (bg, name), runs in results.items():
+        for mode in runs[0]:
+            rs = [r[mode] for r in runs if mode in r]
+            bm, pm = (float(np.mean([r[k] for r in rs])) for k in ("bands_median", "pan_median"))
+            bp, pp = (max(r[k] for r in rs) for k in ("bands_p95", "pan_p95"))
+            s = np.mean([frame_cost(r, areas, None, args.sequence_frames) for r in rs])
+            print(f"{bg:<10}{name:<9}{mode:<8}{bm:>10.3f}{bp:>10.3f}{pm:>9.3f}{pp:>9.3f}"
+                  f"{s:>9.2f}")  # fmt: skip
 
-    def mean_spf(name: str, mode: str) -> float | None:
-        v = [np.mean(spf[(name, mode, bg)]) for bg in bgs if (name, mode, bg) in spf]
-        return float(np.mean(v)) if v else None
-
-    def cv_spf(name: str) -> float | None:
-        """Control-variate frames: the mean of the still and shifted modes measured."""
-        v = [x for x in (mean_spf(name, "still"), mean_spf(name, "shifted")) if x is not None]
-        return float(np.mean(v)) if v else None
-
-    def mix(name: str) -> float:
-        mov, sti = mean_spf(name, "moving"), cv_spf(name)
-        return mov if sti is None else share * sti + (1 - share) * mov
-
-    base = mix("legacy") if "legacy" in presets else None
-    base_default = mix("default") if "default" in presets else None
-    for name in presets:
-        mov, sti = mean_spf(name, "moving"), cv_spf(name)
-        m = mix(name)
-        wp = max(v for k, v in worst.items() if k[0] == name)
-        speed = f"{base / m:>10.2f}" if base else f"{'':>10}"
-        speed += f"{base_default / m:>11.2f}" if base_default else f"{'':>11}"
-        hours = m * paper_frames * (409 * 217) / (w * h) / 3600 / (2 if args.threads == 1 else 1)
-        print(f"{name:<9}{mov:>9.2f}{(sti if sti is not None else float('nan')):>9.2f}{m:>11.2f}"
-              f"{speed}{wp:>11.3f}{hours:>14.1f}")  # fmt: skip
+    print("\npaper-mix s/frame per background (modes weighted as datasets/paper.yaml renders "
+          "at the preset), as rendered and at the budget (p95 <= "
+          f"{args.budget}: each sensor priced at (p95 / budget)^2 where over it)")  # fmt: skip
+    print(f"{'preset':<9}{'':<11}" + "".join(f"{bg:>10}" for bg in bgs) + f"{'mean':>10}"
+          f"{'x legacy':>10}{'paper.yaml h':>14}")  # fmt: skip
+    for budget_row in (None, args.budget):
+        ref = None
+        if "legacy" in presets:
+            ref = float(np.mean([mean_cost(bg, "legacy", budget_row) for bg in bgs]))
+        for name in presets:
+            row = [mean_cost(bg, name, budget_row) for bg in bgs]
+            mean = float(np.mean(row))
+            label = "as rendered" if budget_row is None else "at budget"
+            ratio = f"{ref / mean:>10.2f}" if ref else f"{'':>10}"
+            hours = mean * paper["frames"] * (409 * 217) / (w * h) / 3600
+            hours /= 2 if args.threads == 1 else 1
+            print(f"{name:<9}{label:<11}" + "".join(f"{v:>10.2f}" for v in row)
+                  + f"{mean:>10.2f}{ratio}{hours:>14.1f}")  # fmt: skip
     print(
-        "paper.yaml hours: paper mix s/frame x 12,209 frames, scaled to 409x217 by pixel count "
-        f"when --size differs ({args.size}); one process on all cores, or with --threads 1 two "
-        "one-thread workers on 2 cores (divided by 2)"
+        "x legacy: legacy's mean / the preset's, in the same block. paper.yaml hours: mean "
+        f"s/frame x {paper['frames']:,} frames, scaled to 409x217 by pixel count when --size "
+        f"differs ({args.size}); one process on all cores, or with --threads 1 two one-thread "
+        "workers on 2 cores (divided by 2)"
     )
-
-    # Cost at equal noise: a mode over the budget would need (p95 / budget)^2 times its samples
-    # (MC variance ~ 1 / samples; the same scaling as bench_cost_pair), one under it is taken
-    # as it is. Per background, then averaged: what a frame of the paper mix costs when every
-    # frame meets the budget.
-    def at_budget(name: str, bg: str) -> float | None:
-        parts = []
-        for mode_set, weight in ((("still", "shifted"), share), (("moving",), 1 - share)):
-            got = [m for m in mode_set if (name, m, bg) in spf]
-            if not got:
-                continue
-            sec = float(np.mean([np.mean(spf[(name, m, bg)]) for m in got]))
-            p95 = max(worst[(name, m, bg)] for m in got)
-            parts.append((weight, sec * max(1.0, (p95 / args.budget) ** 2)))
-        if not parts:
-            return None
-        return sum(wt * c for wt, c in parts) / sum(wt for wt, _ in parts)
-
-    print(f"\nat the budget (p95 <= {args.budget}): paper-mix s/frame if every frame met it, "
-          "modes over it scaled by (p95 / budget)^2; x legacy: legacy's figure / the "
-          "preset's")  # fmt: skip
-    print(f"{'preset':<9}" + "".join(f"{bg:>10}" for bg in bgs) + f"{'mean':>10}{'x legacy':>10}")
-    costs = {n: [at_budget(n, bg) for bg in bgs] for n in presets}
-    ref = float(np.mean(costs["legacy"])) if "legacy" in presets else None
-    for name in presets:
-        c = costs[name]
-        mean = float(np.mean(c))
-        ratio = f"{ref / mean:>10.2f}" if ref else ""
-        print(f"{name:<9}" + "".join(f"{v:>10.2f}" for v in c) + f"{mean:>10.2f}{ratio}")
 
 
 if __name__ == "__main__":

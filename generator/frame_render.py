@@ -56,9 +56,12 @@ def render_frame(
             if kind == "pan":
                 film = film[..., 0]
                 diff = diff[..., 0] if diff is not None else None
-            acc = out.setdefault(kind, [None, diff])
+            acc = out.setdefault(kind, [None, None])
             acc[0] = film if acc[0] is None else acc[0] + film
-    return {kind: (v[0] / np.float32(m), v[1]) for kind, v in out.items()}
+            if diff is not None:  # sub-frames at different shifts see different clean blocks
+                acc[1] = diff if acc[1] is None else acc[1] + diff
+    inv = np.float32(1.0 / m)
+    return {k: (v[0] * inv, None if v[1] is None else v[1] * inv) for k, v in out.items()}
 
 
 def measure_noise(
@@ -210,8 +213,7 @@ def scene_noise(
             w.apply(times[0], k)
             w.static.prepare(w.still_keys[k], ("cube", "pan"), seed)
             extra["clean_background_s"] = time.perf_counter() - t0
-            x0, y0, x1, y1 = w.static.window(w.still_keys[k])
-            extra["window_area"] = (x1 - x0) * (y1 - y0) / (width * height)
+            extra["window_area"] = w.static.window(w.still_keys[k]).area(width, height)
         films = render_frame(w, k, times, seed, ("cube", "pan"), 0, still=still)
         t0 = time.perf_counter()
         other = render_frame(w, k, times, seed, ("cube", "pan"), 1, still=still)

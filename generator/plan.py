@@ -43,8 +43,9 @@ from hsuav.generator.projection import PinholeProjector
 from hsuav.generator.radiometry import AtmosphereConfig, clear_sky
 from hsuav.generator.render import RenderQuality
 from hsuav.generator.specs import DatasetSpec, Event, SequencePlan
-from hsuav.generator.static_background import pose_key
+from hsuav.generator.static_background import ShiftWindow, pose_key
 from hsuav.generator.trajectory import (
+    SHIFT_QUANTUM_PX,
     CameraPointing,
     Trajectory,
     Waypoint,
@@ -364,26 +365,33 @@ class ScenePlan:
         cfg = self.cam.config
         too_big = {
             key
-            for key, (x0, y0, x1, y1) in self._windows(keys).items()
-            if (x1 - x0) * (y1 - y0) > MAX_WINDOW_AREA * cfg.width * cfg.height
+            for key, w in self._windows(keys).items()
+            if w.area(cfg.width, cfg.height) > MAX_WINDOW_AREA
         }
         return {k: key for k, key in keys.items() if key not in too_big}
 
-    def _windows(self, keys: dict[int, tuple]) -> dict[tuple, tuple[float, float, float, float]]:
+    def _windows(self, keys: dict[int, tuple]) -> dict[tuple, ShiftWindow]:
         cfg = self.cam.config
-        out: dict[tuple, tuple[float, float, float, float]] = {}
+        shifts: dict[tuple, set[tuple[float, float]]] = {}
         for k, key in keys.items():
-            for t in self.subframe_times(k):
-                dx, dy = self.pointing.image_shift(t)
-                x0, y0, x1, y1 = out.get(key, (0.0, 0.0, float(cfg.width), float(cfg.height)))
-                out[key] = (min(x0, dx), min(y0, dy), max(x1, cfg.width + dx),
-                            max(y1, cfg.height + dy))  # fmt: skip
+            shifts.setdefault(key, set()).update(
+                self.pointing.image_shift(t) for t in self.subframe_times(k)
+            )
+        out = {}
+        for key, ss in shifts.items():
+            xs, ys = [dx for dx, _ in ss], [dy for _, dy in ss]
+            whole = all(float(v).is_integer() for v in xs + ys)
+            out[key] = ShiftWindow(
+                min(0.0, *xs), min(0.0, *ys), max(cfg.width, cfg.width + max(xs)),
+                max(cfg.height, cfg.height + max(ys)), 1.0 if whole else SHIFT_QUANTUM_PX,
+            )  # fmt: skip
         return out
 
-    def shift_windows(self) -> dict[tuple, tuple[float, float, float, float]]:
-        """{still pose key: (x0, y0, x1, y1)}: the band-grid pixel window that covers the frame
-        at every image shift its frames take (every sub-frame), in the unshifted frame's pixel
-        coordinates (x0 <= 0, x1 >= width): what its clean background must cover."""
+    def shift_windows(self) -> dict[tuple, ShiftWindow]:
+        """{still pose key: window}: the band-grid pixel window that covers the frame at every
+        image shift its frames take (every sub-frame), in the unshifted frame's pixel
+        coordinates (x0 <= 0, x1 >= width), and the grid the shifts lie on: what its clean
+        background must cover."""
         return self._windows(self.still_keys)
 
     def frame_time(self, k: int) -> float:

@@ -113,11 +113,7 @@ class TargetVisibility:
         if max_rays is not None and n_in > max_rays:
             pick = np.unique(np.linspace(0, n_in - 1, max_rays).round().astype(int))
             xs, ys = xs[pick], ys[pick]
-        cam = np.stack(
-            [(proj.width / 2 - (xs + 0.5)) / proj.f, (proj.height / 2 - (ys + 0.5)) / proj.f,
-             np.ones(len(xs))], axis=1)  # fmt: skip
-        dirs = cam @ proj.axes
-        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        dirs = proj.pixel_rays(xs, ys)
         far = float(np.max(np.linalg.norm(verts - proj.origin, axis=1)))
         t_target = _first_hits(proj.origin, dirs, verts[faces])
         t_target = np.where(np.isfinite(t_target), t_target, far)  # a centre grazing an edge
@@ -212,11 +208,7 @@ def reflection(plan, k: int) -> Reflection:
     if (hi <= lo).any():
         return Reflection(0, 0)
     xs, ys = (g.ravel() for g in np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1])))
-    cam = np.stack(
-        [(proj.width / 2 - (xs + 0.5)) / proj.f, (proj.height / 2 - (ys + 0.5)) / proj.f,
-         np.ones(len(xs))], axis=1)  # fmt: skip
-    dirs = cam @ proj.axes
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    dirs = proj.pixel_rays(xs, ys)
     o = proj.origin
     with np.errstate(divide="ignore", invalid="ignore"):
         s = (d0 - o[1]) / dirs[:, 1]

@@ -55,6 +55,21 @@ class PinholeProjector:
             axis=1,
         )
 
+    def pixel_rays(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """(N, 3) unit world directions of the rays through the centres of pixels (xs, ys) (the
+        inverse of project, the image shift included)."""
+        xs, ys = np.asarray(xs, np.float64), np.asarray(ys, np.float64)
+        cam = np.stack(
+            [
+                (self.width / 2.0 - self.shift[0] - (xs + 0.5)) / self.f,
+                (self.height / 2.0 - self.shift[1] - (ys + 0.5)) / self.f,
+                np.ones(len(xs)),
+            ],
+            axis=1,
+        )
+        dirs = cam @ self.axes
+        return dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+
     def amodal_box(self, vertices: np.ndarray) -> Box | None:
         """Box of the projected vertices (may extend past the frame); None if behind the camera."""
         uv = self.project(vertices)

@@ -35,7 +35,7 @@ difference D_hi = (h1 - h2) / 2 has the variance of B_hi.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -50,7 +50,37 @@ from hsuav.generator.render import (
     window_sensor,
 )
 
-Window = tuple[float, float, float, float]
+MAX_LANES = 24 * 2**20
+"""Most samples one clean-background render call traces at once (pixels x spp): a full-size
+409x217 frame at 256 spp is 22.7 M. Larger windows render in row tiles, each its own
+window_sensor (the same image plane, so the tiles join exactly) and seed, keeping the
+wavefront, and so the peak memory, of a still frame's clean render."""
+
+
+@dataclass(frozen=True)
+class ShiftWindow:
+    """The band-grid pixel window (x0, y0)-(x1, y1) a pose's clean background covers, in the
+    unshifted frame's pixel coordinates, and `step`: the grid every shift of its frames lies on
+    (1.0 when all are whole pixels, else SHIFT_QUANTUM_PX)."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    step: float = 1.0
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        return self.x0, self.y0, self.x1, self.y1
+
+    def area(self, width: int, height: int) -> float:
+        """Window area in frames of width x height."""
+        return (self.x1 - self.x0) * (self.y1 - self.y0) / (width * height)
+
+    def sub(self, scale: int) -> int:
+        """Sub-pixels per axis per pixel of a sensor kind with `scale` pixels per band-grid
+        pixel, such that every shift is a whole number of sub-pixels."""
+        return next(n for n in (1, 2, 4, 8) if float(self.step * scale * n).is_integer())
 
 
 def background_spp(quality, kind: str) -> int:
@@ -86,14 +116,14 @@ class StaticBackground:
         lights: Lights,
         shapes: dict[str, Any],
         moving: list[str],
-        windows: dict[tuple, Window] | None = None,
+        windows: dict[tuple, ShiftWindow] | None = None,
     ) -> None:
-        """`windows`: {pose key: band-grid window its frames' image shifts cover}
-        (ScenePlan.shift_windows); a pose without one covers the frame."""
+        """`windows`: {pose key: the window its frames' image shifts cover}
+        (ScenePlan.shift_windows); a pose without one covers the unshifted frame."""
         self.mi = mi
         self.full = full
         self.windows = dict(windows or {})
-        self._sensors: dict[tuple, tuple[Any, int]] = {}
+        self._sensors: dict[tuple, tuple[list[Any], int]] = {}
         static = {k: v for k, v in shapes.items() if k not in set(moving)}
         # the movers' own glowing parts (position lights) move with them: not background
         lights = replace(lights, glow={k: v for k, v in lights.glow.items() if k not in moving})
@@ -111,21 +141,22 @@ class StaticBackground:
             self.background.commit()
             self._at = at
 
-    def window(self, key: tuple) -> Window:
-        """The band-grid window pose `key`'s clean background covers (default: the frame)."""
+    def window(self, key: tuple) -> ShiftWindow:
+        """The window pose `key`'s clean background covers (default: the unshifted frame)."""
         cfg = self.full.cam.config
-        return self.windows.get(key, (0.0, 0.0, float(cfg.width), float(cfg.height)))
+        return self.windows.get(key, ShiftWindow(0.0, 0.0, float(cfg.width), float(cfg.height)))
 
     def grid(self, key: tuple, kind: str) -> tuple[int, int]:
         """(per_px, F): film pixels per band-grid pixel of pose `key`'s clean background of
-        `kind`, and sub-pixels per axis per pixel of that kind (1, or 2 when a window edge, hence
-        some shift, falls on a half pixel of the kind's grid)."""
+        `kind`, and sub-pixels per axis per pixel of that kind (1, or 2 when some shift of the
+        pose's frames is a half pixel of the kind's grid: ShiftWindow.sub)."""
         scale = 1 if kind == "cube" else self.full.cam.config.pan_scale
-        on_grid = all(float(v * scale).is_integer() for v in self.window(key))
-        sub = 1 if on_grid else 2
+        sub = self.window(key).sub(scale)
         return scale * sub, sub
 
-    def _window_sensor(self, key: tuple, kind: str):
+    def _window_sensors(self, key: tuple, kind: str) -> tuple[list[Any], int]:
+        """The row tiles' window sensors of pose `key`'s clean background of `kind` (MAX_LANES
+        samples per render call at most) and their samples per film pixel."""
         if (key, kind) not in self._sensors:
             per_px, sub = self.grid(key, kind)
             q = self.full.quality
@@ -136,10 +167,18 @@ class StaticBackground:
                     f"render quality '{q.name}': {what} needs background_spp / {sub**2} "
                     f"samples per sub-pixel, {spp} is not a count {q.sampler} renders exactly"
                 )
+            check_count(q.sampler, spp, what)
             pose = CameraPose(key[:3], key[3:6], key[6:])
-            d = window_sensor(self.mi, self.full.cam, pose, kind, self.window(key), per_px,
-                              q.sampler, check_count(q.sampler, spp, what))  # fmt: skip
-            self._sensors[(key, kind)] = (self.mi.load_dict(d), spp)
+            w = self.window(key)
+            cols, rows = round((w.x1 - w.x0) * per_px), round((w.y1 - w.y0) * per_px)
+            per_tile = max(1, MAX_LANES // (cols * spp))
+            sensors = []
+            for r0 in range(0, rows, per_tile):
+                r1 = min(r0 + per_tile, rows)
+                tile = (w.x0, w.y0 + r0 / per_px, w.x1, w.y0 + r1 / per_px)
+                d = window_sensor(self.mi, self.full.cam, pose, kind, tile, per_px, q.sampler, spp)
+                sensors.append(self.mi.load_dict(d))
+            self._sensors[(key, kind)] = (sensors, spp)
         return self._sensors[(key, kind)]
 
     def _clean_for(self, key: tuple, kind: str, which: str, seed: int):
@@ -147,15 +186,21 @@ class StaticBackground:
         (grid: per_px film pixels per band-grid pixel): rendered once."""
         per_pose = self._clean.setdefault(key, {})
         if (kind, which) not in per_pose:
-            bg = self.background  # the window sensor carries the pose: bg's camera stays put
-            sensor, spp = self._window_sensor(key, kind)
+            bg = self.background  # the window sensors carry the pose: bg's camera stays put
+            sensors, spp = self._window_sensors(key, kind)
             n = self.full.quality.background_renders
             halves = []
             for h in range(2):
                 acc = None
                 for j in range(n):
                     s = (seed * 7919 + 0x10001 * (2 * j + h) + 0x3C6EF35F) & 0xFFFFFFFF
-                    img = bg.render_pass(kind, which, s, spp=spp, sensor=sensor)
+                    # tile i renders with its own seed: the tiles' pixel indices repeat, and
+                    # one seed would repeat their noise pattern
+                    tiles = [
+                        bg.render_pass(kind, which, (s + 0x9E3779B1 * i) & 0xFFFFFFFF, spp, sensor)
+                        for i, sensor in enumerate(sensors)
+                    ]
+                    img = tiles[0] if len(tiles) == 1 else np.concatenate(tiles, axis=0)
                     acc = img if acc is None else acc + img
                 halves.append(acc / np.float32(n))
             per_pose[(kind, which)] = ((halves[0] + halves[1]) / 2, (halves[0] - halves[1]) / 2)
@@ -165,7 +210,7 @@ class StaticBackground:
         """(B_hi, D_hi) of the frame at image shift `shift` (band-grid pixels): the block mean
         of the window's clean background over the shifted frame's pixels."""
         per_px, sub = self.grid(key, kind)
-        x0, y0, x1, y1 = self.window(key)
+        x0, y0, x1, y1 = self.window(key).bounds
         dx, dy = (float(v) for v in shift)
         cfg = self.full.cam.config
         if dx < x0 or dy < y0 or dx + cfg.width > x1 or dy + cfg.height > y1:

@@ -357,7 +357,8 @@ class CameraPointing:
         fps: float = 25.0,
         track_traj: Trajectory | None = None,
         track_lag_s: float = 0.4,
-        focal_px: float = 1.0,
+        *,
+        focal_px: float,
     ) -> None:
         self.cam_pos = np.asarray(cam_pos, float)
         self.yaw0, self.pitch0 = yaw0, pitch0

@@ -10,10 +10,12 @@ import pytest
 from hsuav.generator import mitsuba_setup
 from hsuav.generator.projection import PinholeProjector
 from hsuav.generator.render import CameraPose, RenderQuality, window_sensor
+from hsuav.generator.static_background import ShiftWindow
 from hsuav.generator.trajectory import SHIFT_QUANTUM_PX, CameraPointing, direction
 from tests.generator.test_render import _shadow_mirror_scene
 
-WINDOW = (-1.5, -1.0, 48 + 1.0, 24 + 1.5)  # the 48 x 24 frame, grown to cover the shifts
+# the 48 x 24 frame, grown to cover the shifts, which lie on the half-pixel grid
+WINDOW = ShiftWindow(-1.5, -1.0, 48 + 1.0, 24 + 1.5, 0.5)
 SHIFTS = [(-1.5, 0.5), (1.0, -1.0), (0.0, 0.0)]
 CHEAP = RenderQuality(sampler="independent", cube_sun_spp=4, cube_sky_spp=4, pan_sun_spp=1,
                       pan_sky_spp=1)  # fmt: skip
@@ -31,8 +33,8 @@ def test_window_sensor_pixel_corners_are_the_shifted_frames_corners():
     full, _, _ = _shadow_mirror_scene(mi, CHEAP)
     cam, cfg = full.cam, full.cam.config
     pose = CameraPose((0, 0, 0), (0, 30, 0), (0, 0, 1))
-    win = mi.load_dict(window_sensor(mi, cam, pose, "cube", WINDOW, 2, "independent", 4))
-    x0, y0 = WINDOW[:2]
+    win = mi.load_dict(window_sensor(mi, cam, pose, "cube", WINDOW.bounds, 2, "independent", 4))
+    x0, y0 = WINDOW.x0, WINDOW.y0
     w_cols, w_rows = win.film().size()
     assert (w_cols, w_rows) == (2 * 50.5, 2 * 26.5)
     for dx, dy in SHIFTS:
@@ -44,6 +46,19 @@ def test_window_sensor_pixel_corners_are_the_shifted_frames_corners():
             uw = 2 * (i + dx - x0) / w_cols
             vw = 2 * (j + dy - y0) / w_rows
             b = _ray_direction(mi, win, uw, vw)
+            np.testing.assert_allclose(a, b, atol=2e-6)
+        # the pan film (2 px per band-grid px): its pixel corner i covers band-grid i / 2
+        pan = full.sensors["sun"]["pan"]
+        win_pan = mi.load_dict(
+            window_sensor(mi, cam, pose, "pan", WINDOW.bounds, 2, "independent", 4)
+        )
+        assert tuple(win_pan.film().size()) == (w_cols, w_rows)
+        hp, wp = cam.pan_shape
+        for i, j in [(0, 0), (27, 13), (96, 48)]:
+            a = _ray_direction(mi, pan, i / wp, j / hp)
+            b = _ray_direction(
+                mi, win_pan, (i + 2 * (dx - x0)) / w_cols, (j + 2 * (dy - y0)) / w_rows
+            )
             np.testing.assert_allclose(a, b, atol=2e-6)
 
 
@@ -125,9 +140,29 @@ def test_control_variate_is_unbiased_at_an_image_shift():
     for region in (target, shadow, wall & ~target, np.ones_like(target)):
         diff = (a[region] - b[region]).sum()
         assert abs(diff) < 4 * math.sqrt((sa[region] ** 2 + sb_[region] ** 2).sum())
+    # pixels whose paths never meet the target take the clean block exactly: most of them
     untouched = (wall | full.render_mask(["mirror"])) & ~moved
     assert untouched.mean() > 0.5
-    np.testing.assert_array_equal(cv[0][untouched], b_hi[untouched])
+    # the block is the shifted pixel, not its neighbour: against an independent render of the
+    # background at the shift, the block at clean_at's offset fits better than the blocks one
+    # sub-pixel (half a pixel) off in x or y (measured: SSE 1.7 against 2.1-88)
+    bg = sb.background
+    bg.set_camera(pose.origin, pose.target, pose.up, shift)
+    bg.commit()
+    sb._at = None
+    ref = np.mean([bg.render("cube", s).sum(-1) for s in range(300, 316)], axis=0)
+    clean = sum(sb._clean_for(key, "cube", p, 9)[0] for p in ("sun", "sky")).sum(-1)
+    c0, r0 = round((shift[0] - WINDOW.x0) * 2), round((shift[1] - WINDOW.y0) * 2)
+
+    def sse(dr: int, dc: int) -> float:
+        blk = clean[r0 + dr : r0 + dr + 48, c0 + dc : c0 + dc + 96]
+        return float(((blk.reshape(24, 2, 48, 2).mean(axis=(1, 3)) - ref) ** 2).sum())
+
+    np.testing.assert_allclose(
+        clean[r0 : r0 + 48, c0 : c0 + 96].reshape(24, 2, 48, 2).mean(axis=(1, 3)), b_hi,
+        rtol=1e-5, atol=1e-6,
+    )  # fmt: skip
+    assert sse(0, 0) < 0.9 * min(sse(1, 0), sse(-1, 0), sse(0, 1))
     with pytest.raises(ValueError, match="leaves the clean background's window"):
         sb.clean_at(key, "cube", "sun", 9, (2.0, 0.0))
 
@@ -154,7 +189,7 @@ def test_pan_and_jitter_world_masks_follow_the_shifted_ground_truth():
     assert sorted(world.still_keys) == list(range(12)) and len(set(world.still_keys.values())) == 1
     shifts = [world.pointing.image_shift(world.frame_time(k)) for k in range(12)]
     assert shifts[11][0] - shifts[0][0] > 15  # the pan moved the window by 0.3 x 64 px
-    x0, y0, x1, y1 = next(iter(world.shift_windows().values()))
+    x0, y0, x1, y1 = next(iter(world.shift_windows().values())).bounds
     assert x0 <= min(s[0] for s in shifts) and x1 >= 64 + max(s[0] for s in shifts)
     for k in (0, 6, 11):
         t = world.frame_time(k)
@@ -201,9 +236,49 @@ def test_tracking_is_an_image_shift_and_oversized_windows_render_plain():
         p = track.target.traj.position(t)[None]
         shifted, unshifted = track.projector(t).project(p)[0], fixed.projector(t).project(p)[0]
         np.testing.assert_allclose(shifted, unshifted - (dx, dy), atol=1e-9)
-    ((x0, y0, x1, y1),) = track.shift_windows().values()
-    assert 1.0 < (x1 - x0) * (y1 - y0) / (64 * 34) <= MAX_WINDOW_AREA
+    (w,) = track.shift_windows().values()
+    assert 1.0 < w.area(64, 34) <= MAX_WINDOW_AREA
     # a pan by 2 x 1 fields of view: its window exceeds MAX_WINDOW_AREA, its frames render plain
     pan = Event(type="camera_pan", start=5, end=30, params={"yaw_fov": 2.0, "pitch_fov": 1.0})
     wide = ScenePlan(plan([pan]), spec, bg, default)
     assert wide.still_keys == {} and wide.shift_windows() == {}
+
+
+@pytest.mark.render
+def test_pan_without_jitter_takes_half_pixel_shifts_inside_whole_pixel_edges():
+    """A pan's window can have whole-pixel edges while frames pass through half-pixel shifts:
+    the grid follows the shifts (ShiftWindow.step), every frame renders, and agrees with a
+    plain render of the same frame."""
+    from hsuav.generator.frame_render import render_frame
+    from hsuav.generator.specs import Event, SequencePlan, load_background, load_dataset
+    from hsuav.generator.world import World
+
+    mi = mitsuba_setup.load()
+    spec = load_dataset("tests/data/tiny.yaml")
+    spec = spec.model_copy(
+        update={"camera": spec.camera.model_copy(update={"width": 64, "height": 34})}
+    )
+    q = RenderQuality(sampler="independent", cube_sun_spp=16, cube_sky_spp=16, pan_sun_spp=4,
+                      pan_sky_spp=4, static_background=True, still_divisor=4,
+                      background_spp=64, background_renders=1)  # fmt: skip
+    plan = SequencePlan(
+        id="pan", background="sky", frames=12, seed=5, uav_type="quadcopter",
+        waypoints=[(0.0, -0.1, 0.0, 40.0), (0.44, 0.1, 0.0, 40.0)],
+        events=[Event(type="camera_pan", start=2, end=9, params={"yaw_fov": 0.3})],
+    )  # fmt: skip
+    world = World(mi, plan, spec, load_background("backgrounds/sky.yaml"), q)
+    (w,) = world.shift_windows().values()
+    shifts = [world.pointing.image_shift(world.frame_time(k)) for k in range(12)]
+    half = [k for k, (dx, _) in enumerate(shifts) if not float(dx).is_integer()]
+    assert half and w.step == 0.5 and world.static.grid(next(iter(world.still_keys.values())),
+                                                        "cube") == (2, 2)  # fmt: skip
+    k = half[0]
+    times = world.subframe_times(k)
+    cv = [render_frame(world, k, times, s, ("cube",), 0)["cube"][0].sum(-1) for s in (1, 2, 3)]
+    plain = [
+        render_frame(world, k, times, s, ("cube",), 0, still=False)["cube"][0].sum(-1)
+        for s in range(10, 16)
+    ]
+    a, b = np.mean(cv, axis=0), np.mean(plain, axis=0)
+    se = np.std(plain, axis=0, ddof=1) / math.sqrt(len(plain))
+    assert abs((a - b).sum()) < 4 * math.sqrt((se**2).sum() * (1 + len(plain) / len(cv)))
