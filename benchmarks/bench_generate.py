@@ -131,9 +131,10 @@ def main() -> None:
     print(f"estimated paper.yaml (12,209 frames) on this machine: {eta_s / 3600:.1f} h")
     if args.frames < MIN_STILL:
         print(
-            f"  (an upper bound: {args.frames}-frame sequences are shorter than a still pose's "
-            f"{MIN_STILL} frames, so every frame rendered as a moving camera; "
-            "benchmarks/bench_noise_budget.py weights the modes by paper.yaml's still share)"
+            f"  (plain frames: {args.frames}-frame sequences are shorter than a pose's "
+            f"{MIN_STILL} frames, so none took the clean-background control variate, which "
+            "every paper.yaml frame takes at default since output version 6; "
+            "benchmarks/bench_noise_budget.py prices that mix, clean backgrounds included)"
         )
 
 
