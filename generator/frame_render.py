@@ -46,12 +46,12 @@ def render_frame(
             on_subframe(t)
         # seeds differ per frame, sub-frame, sequence and draw: MC noise is not frozen
         s = (seed * 1000003 + 4096 * k + 4 * j + 0x40000000 * draw) & 0xFFFFFFFC
+        shift = world.pointing.image_shift(t)
         for i, kind in enumerate(kinds):
             si = (s + (0, 1, 3)[i]) & 0xFFFFFFFF  # cube s, pan s + 1, hires s + 3
             if key is None:
                 film, diff = r.render(kind, si, m), None
             else:
-                shift = world.pointing.image_shift(t)
                 film, diff = world.static.render(kind, si, key, m, clean_seed=seed, shift=shift)
             if kind == "pan":
                 film = film[..., 0]
@@ -156,7 +156,7 @@ def noise_world(
         SequencePlan,
         load_background,
     )
-    from hsuav.generator.world import MIN_STILL, World
+    from hsuav.generator.world import World
 
     spec = DatasetSpec(
         name="noise-check",

@@ -351,6 +351,7 @@ class ScenePlan:
         """{frame: pose key} for frames whose camera holds a pose that at least MIN_STILL
         frames share (their background is rendered once per pose: static_background), while
         the window their image shifts cover stays within MAX_WINDOW_AREA frames."""
+        self._shift_windows: dict[tuple, ShiftWindow] = {}
         if not quality.static_background:
             return {}
         keys = {}
@@ -363,12 +364,12 @@ class ScenePlan:
             counts[key] = counts.get(key, 0) + 1
         keys = {k: key for k, key in keys.items() if counts[key] >= MIN_STILL}
         cfg = self.cam.config
-        too_big = {
-            key
+        self._shift_windows = {
+            key: w
             for key, w in self._windows(keys).items()
-            if w.area(cfg.width, cfg.height) > MAX_WINDOW_AREA
+            if w.area(cfg.width, cfg.height) <= MAX_WINDOW_AREA
         }
-        return {k: key for k, key in keys.items() if key not in too_big}
+        return {k: key for k, key in keys.items() if key in self._shift_windows}
 
     def _windows(self, keys: dict[int, tuple]) -> dict[tuple, ShiftWindow]:
         cfg = self.cam.config
@@ -391,8 +392,8 @@ class ScenePlan:
         """{still pose key: window}: the band-grid pixel window that covers the frame at every
         image shift its frames take (every sub-frame), in the unshifted frame's pixel
         coordinates (x0 <= 0, x1 >= width), and the grid the shifts lie on: what its clean
-        background must cover."""
-        return self._windows(self.still_keys)
+        background must cover (computed with still_keys)."""
+        return dict(self._shift_windows)
 
     def frame_time(self, k: int) -> float:
         return k / self.fps

@@ -18,6 +18,16 @@ import numpy as np
 from hsuav.boxes import Box
 
 
+def look_at_axes(origin, target, up) -> np.ndarray:
+    """(3, 3) rows: Mitsuba look_at's camera x (left), y (up') and z (forward) in world axes."""
+    o, t, u = (np.asarray(v, dtype=np.float64) for v in (origin, target, up))
+    d = t - o
+    d /= np.linalg.norm(d)
+    left = np.cross(u, d)
+    left /= np.linalg.norm(left)
+    return np.stack([left, np.cross(d, left), d])
+
+
 class PinholeProjector:
     def __init__(
         self,
@@ -29,13 +39,8 @@ class PinholeProjector:
         height: int,
         shift: tuple[float, float] = (0.0, 0.0),
     ) -> None:
-        o, t, u = (np.asarray(v, dtype=np.float64) for v in (origin, target, up))
-        d = t - o
-        d /= np.linalg.norm(d)
-        left = np.cross(u, d)
-        left /= np.linalg.norm(left)
-        self.axes = np.stack([left, np.cross(d, left), d])  # rows: camera x, y, z in world
-        self.origin = o
+        self.axes = look_at_axes(origin, target, up)  # rows: camera x, y, z in world
+        self.origin = np.asarray(origin, dtype=np.float64)
         self.width, self.height = width, height
         self.f = (width / 2.0) / math.tan(math.radians(fov_x_deg) / 2.0)
         self.shift = (float(shift[0]), float(shift[1]))

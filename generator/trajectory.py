@@ -28,6 +28,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from hsuav.generator.projection import look_at_axes
+
 
 def direction(yaw: float, pitch: float) -> np.ndarray:
     """Unit vector of a boresight with the given yaw (from +y toward +x) and pitch."""
@@ -369,6 +371,7 @@ class CameraPointing:
         self.track_traj = track_traj
         self.track_lag_s = track_lag_s
         self.focal_px = float(focal_px)
+        self._axes = look_at_axes(self.cam_pos, self.cam_pos + direction(yaw0, pitch0), (0, 0, 1))
 
     def _eased(self, t: float) -> tuple[float, float]:
         dy = dp = 0.0
@@ -377,11 +380,6 @@ class CameraPointing:
             e = 0.5 - 0.5 * math.cos(math.pi * s)
             dy, dp = dy + a * e, dp + b * e
         return dy, dp
-
-    def boresight(self, t: float) -> tuple[float, float]:
-        """(yaw, pitch) of the sensor's optical axis, radians: the base pose at every t (pans,
-        jitter and tracking are image shifts)."""
-        return self.yaw0, self.pitch0
 
     def turn(self, t: float) -> tuple[float, float]:
         """(d_yaw, d_pitch) of tracking, pans and jitter at t, radians, from the base pose
@@ -397,40 +395,29 @@ class CameraPointing:
             dy, dp = dy + j[0], dp + j[1]
         return dy, dp
 
-    def angles(self, t: float) -> tuple[float, float]:
-        """(yaw, pitch) the camera effectively looks along: boresight plus turn."""
-        (yaw, pitch), (dy, dp) = self.boresight(t), self.turn(t)
-        return yaw + dy, pitch + dp
-
     def image_shift(self, t: float) -> tuple[float, float]:
         """(dx, dy) band-grid pixels: where the turned boresight lands on the image plane of the
-        unturned one, relative to the centre (Mitsuba look_at axes, as PinholeProjector),
+        unturned one, relative to the centre (projection.look_at_axes, as PinholeProjector),
         rounded to SHIFT_QUANTUM_PX."""
-        (yaw, pitch), (dy, dp) = self.boresight(t), self.turn(t)
+        dy, dp = self.turn(t)
         if dy == 0.0 and dp == 0.0:
             return 0.0, 0.0
-        d = direction(yaw, pitch)
-        left = np.cross([0.0, 0.0, 1.0], d)
-        left /= np.linalg.norm(left)
-        up = np.cross(d, left)
-        turned = direction(yaw + dy, pitch + dp)
-        z = float(turned @ d)
+        x, y, z = self._axes @ direction(self.yaw0 + dy, self.pitch0 + dp)
         q = SHIFT_QUANTUM_PX
-        u = -self.focal_px * float(turned @ left) / z
-        v = -self.focal_px * float(turned @ up) / z
+        u, v = -self.focal_px * float(x / z), -self.focal_px * float(y / z)
         return round(u / q) * q + 0.0, round(v / q) * q + 0.0
 
     def moving(self, t: float, dt: float, threshold_px: float) -> bool:
         """True when the view moved by more than `threshold_px` band-grid pixels between t - dt
-        and t: the boresight's turn (focal_px x angle) plus the image shift's change."""
-        t0 = max(t - dt, 0.0)
-        (a0, b0), (a1, b1) = self.boresight(t0), self.boresight(t)
-        (x0, y0), (x1, y1) = self.image_shift(t0), self.image_shift(t)
-        turned = self.focal_px * math.hypot(a1 - a0, b1 - b0)
-        return turned + math.hypot(x1 - x0, y1 - y0) > threshold_px
+        and t (the pose is fixed: the image shift's change)."""
+        (x0, y0), (x1, y1) = self.image_shift(max(t - dt, 0.0)), self.image_shift(t)
+        return math.hypot(x1 - x0, y1 - y0) > threshold_px
 
     def look_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(origin, target, up) of the sensor's optical axis at t (pans and jitter are its
-        image_shift, not part of the pose)."""
-        yaw, pitch = self.boresight(t)
-        return self.cam_pos, self.cam_pos + direction(yaw, pitch), np.array([0.0, 0.0, 1.0])
+        """(origin, target, up) of the sensor's optical axis: the base pose at every t (tracking,
+        pans and jitter are its image_shift)."""
+        return (
+            self.cam_pos,
+            self.cam_pos + direction(self.yaw0, self.pitch0),
+            np.array([0.0, 0.0, 1.0]),
+        )
