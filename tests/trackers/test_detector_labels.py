@@ -108,3 +108,32 @@ def test_letterbox_label_is_the_painted_box_exactly():
         assert not rest
         cx, cy, w, h = labels[0, 1:] * SIZE
         np.testing.assert_allclose([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], r, atol=1e-4)
+
+
+@pytest.mark.parametrize("window_target", [0.0, 1.0])
+def test_windows_hold_a_target_whole_or_miss_it(window_target):
+    """A native-resolution window stands in for a whole-frame mosaic tile: it never cuts a
+    painted target that fits in it. With window_target 1 it always holds it; with 0 some
+    windows miss it (so both outcomes are checked)."""
+    hyp = {**HYP_SCRATCH_LOW, "window_target": window_target}
+    data = _painted_data(hyp, frame=160)
+    held = missed = 0
+    for epoch in range(12):
+        for i in range(len(data)):
+            rng = np.random.default_rng([0, epoch, i])
+            win, boxes = data._window(i, rng)
+            h, w = data._cache[i][0].shape[:2]
+            assert win.shape[:2] == (min(SIZE, h), min(SIZE, w))
+            whole = data._cache[i][1][0]
+            if len(boxes):
+                np.testing.assert_allclose(boxes[0, 2:] - boxes[0, :2], whole[2:] - whole[:2])
+                white = np.argwhere(win[..., 0] > (1.0 + PAD_VALUE) / 2)
+                np.testing.assert_allclose(
+                    [*white.min(0)[::-1], *(white.max(0)[::-1] + 1)], boxes[0], atol=1e-4
+                )
+                held += 1
+            else:
+                assert not (win[..., 0] > (1.0 + PAD_VALUE) / 2).any()  # no sliver left
+                missed += 1
+    assert held > 0
+    assert missed == 0 if window_target == 1.0 else missed > 0

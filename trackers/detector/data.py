@@ -89,6 +89,27 @@ def box_candidates(b1: np.ndarray, b2: np.ndarray, area_thr: float = 0.1) -> np.
     return (w2 > 2) & (h2 > 2) & (w2 * h2 / (w1 * h1 + 1e-16) > area_thr) & (ar < 100)
 
 
+CUT_FREE_TRIES = 32  # uniform window draws tried before one that cuts a box is accepted
+EDGE_EPS = 1e-3  # px: a box edge this close to the window edge counts as inside
+
+
+def cuts(boxes: np.ndarray, x0: int, y0: int, cw: int, ch: int) -> bool:
+    """Whether the window [x0, x0 + cw) x [y0, y0 + ch) cuts any x1y1x2y2 box: overlaps it
+    without holding it whole."""
+    if not len(boxes):
+        return False
+    ix = np.minimum(boxes[:, 2], x0 + cw) - np.maximum(boxes[:, 0], x0)
+    iy = np.minimum(boxes[:, 3], y0 + ch) - np.maximum(boxes[:, 1], y0)
+    overlap = (ix > EDGE_EPS) & (iy > EDGE_EPS)
+    whole = (
+        (boxes[:, 0] >= x0 - EDGE_EPS)
+        & (boxes[:, 1] >= y0 - EDGE_EPS)
+        & (boxes[:, 2] <= x0 + cw + EDGE_EPS)
+        & (boxes[:, 3] <= y0 + ch + EDGE_EPS)
+    )
+    return bool((overlap & ~whole).any())
+
+
 class DetectionData:
     """Map-style dataset (a torch DataLoader takes it as is): item -> (C, s, s) float32 image,
     (n, 5) float32 labels (class, cx, cy, w, h normalised to s). frame_size: long side frames
@@ -219,20 +240,39 @@ class DetectionData:
     def _window(self, i: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Frame i, or a window of at most s x s of it when it is larger (boxes shifted and
         clipped; a box left with < 10 % of its area is dropped, as at YOLOv5's mosaic borders).
-        The window is placed uniformly, or with probability ``hyp['window_target']`` (default
-        0.5) uniformly among the places that hold the target's centre: a small window of a large
-        frame would otherwise rarely show the target."""
+
+        The window stands in for YOLOv5's mosaic tile, which is a whole frame: so it does not
+        cut a target that it could hold whole. With probability ``hyp['window_target']``
+        (default 0.5) it is placed uniformly among the positions that hold the whole box (a
+        small window of a large frame would otherwise rarely show the target; a box larger
+        than the window: the positions that hold its centre); otherwise uniformly among the
+        positions that hold every box whole or miss it (drawn by rejection, up to
+        ``CUT_FREE_TRIES`` draws, then the last draw). Placing only the target's centre, and
+        uniform windows free to cut, made 40 % of the windows' labels cut-off slivers
+        (detector-sizes, measured), a target that whole frames at inference almost never show."""
         im, boxes = self.load(i)
         h, w = im.shape[:2]
         cw, ch = min(w, self.size), min(h, self.size)
         if (cw, ch) == (w, h):
             return im, boxes
-        lo, hi = np.zeros(2, int), np.array([w - cw, h - ch])
+        size = np.array([cw, ch])
+        top = np.array([w - cw, h - ch])
         if len(boxes) and rng.random() < self.hyp.get("window_target", 0.5):
-            c = (boxes[0, :2] + boxes[0, 2:]) / 2
-            lo = np.clip(np.ceil(c - [cw, ch]).astype(int), 0, hi)
-            hi = np.clip(np.floor(c).astype(int), lo, hi)
-        x0, y0 = (int(rng.integers(lo[k], hi[k] + 1)) for k in range(2))
+            b = boxes[0]
+            lo = np.ceil(b[2:] - size - EDGE_EPS).astype(int)  # holds the whole box
+            hi = np.floor(b[:2] + EDGE_EPS).astype(int)
+            c = (b[:2] + b[2:]) / 2
+            too_big = lo > hi
+            lo = np.where(too_big, np.ceil(c - size), lo).astype(int)  # holds the centre
+            hi = np.where(too_big, np.floor(c), hi).astype(int)
+            lo = np.clip(lo, 0, top)
+            hi = np.clip(hi, lo, top)
+            x0, y0 = (int(rng.integers(lo[k], hi[k] + 1)) for k in range(2))
+        else:
+            for _ in range(CUT_FREE_TRIES):
+                x0, y0 = (int(rng.integers(0, top[k] + 1)) for k in range(2))
+                if not cuts(boxes, x0, y0, cw, ch):
+                    break
         shifted = boxes - np.array([x0, y0, x0, y0], np.float32)
         clipped = shifted.copy()
         clipped[:, [0, 2]] = clipped[:, [0, 2]].clip(0, cw)
