@@ -142,3 +142,50 @@ def test_old_fixed_square_model_still_loads(tiny, tmp_path):
     with pytest.raises(DetectorError, match="rect or square"):
         OnnxDetector(onnx_path, shape="wide")
     assert not (tmp_path / "bad.onnx").exists()
+
+
+def test_rect_validation_data_is_the_inference_input(tiny):
+    """Training-time validation sees what inference sees: a rect DetectionData item is the
+    letterboxed view infer.py builds (to the float16 frame cache), its labels map back through
+    to_source to the ground-truth box on the cube grid, and evaluate_torch on it scores the same
+    mAP as the inference pipeline's cube-grid boxes on the same inputs (IoU is scale-free)."""
+    import torch
+
+    from hsuav.dataset import SequenceReader
+    from hsuav.testing.detector import tiny_detector_dataset
+    from hsuav.trackers.detector.data import DetectionData, list_frames
+    from hsuav.trackers.detector.export import load_trained
+    from hsuav.trackers.detector.metrics import ImageResult, summarise
+    from hsuav.trackers.detector.train import HYP_SCRATCH_LOW, evaluate_torch
+    from hsuav.trackers.detector.views import frame_grid_scale, frame_view
+
+    out, _ = tiny
+    refs = list_frames(tiny_detector_dataset(out.parent), "val")
+    long_side = 128  # the tiny frames are 128x68 on the pan grid: rect 96x128, not square
+    data = DetectionData(refs, "fused", long_side, False, HYP_SCRATCH_LOW, rect=True)
+    model, _ = load_trained(out)
+    model.eval()
+    via_inference = []
+    for i, ref in enumerate(refs):
+        img, lab = data[i]
+        frame = SequenceReader(ref.seq_dir).frame(ref.t)
+        view = frame_view(frame, "fused")
+        canvas, r, pad = letterbox(view, rect_shape(*view.shape[:2], long_side))
+        assert img.shape == (3, 96, 128) == canvas.transpose(2, 0, 1).shape
+        np.testing.assert_allclose(img, canvas.transpose(2, 0, 1), atol=2e-3)
+        g = frame_grid_scale(frame, "fused")
+        hh, ww = img.shape[1:]
+        cx, cy, w, h = lab[0, 1:] * [ww, hh, ww, hh]
+        xyxy = np.array([[cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2]])
+        np.testing.assert_allclose(to_source(xyxy, r, pad, g)[0], ref.box, atol=1e-3)
+        with torch.no_grad():
+            rows = model(torch.from_numpy(img[None].copy()))[0].numpy()
+        found, scores = postprocess(rows, 0.001, 0.6)
+        via_inference.append(
+            ImageResult(np.asarray([ref.box]), to_source(found, r, pad, g), scores)
+        )
+    got, want = evaluate_torch(model, data), summarise(via_inference)
+    for key in ("mAP50", "mAP50_95", "precision", "recall"):
+        assert got[key] == pytest.approx(want[key], abs=1e-9), key
+    with pytest.raises(DetectorError, match="validation data"):
+        DetectionData(refs, "fused", long_side, True, HYP_SCRATCH_LOW, rect=True)

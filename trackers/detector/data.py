@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hsuav.trackers.detector import DetectorError
-from hsuav.trackers.detector.views import PAD_VALUE, frame_view, grid_scale, letterbox
+from hsuav.trackers.detector.views import PAD_VALUE, frame_view, grid_scale, letterbox, rect_shape
 
 
 @dataclass(frozen=True)
@@ -111,9 +111,11 @@ def cuts(boxes: np.ndarray, x0: int, y0: int, cw: int, ch: int) -> bool:
 
 
 class DetectionData:
-    """Map-style dataset (a torch DataLoader takes it as is): item -> (C, s, s) float32 image,
-    (n, 5) float32 labels (class, cx, cy, w, h normalised to s). frame_size: long side frames
-    are resized to (default s; larger: augmented samples are crops, module docstring)."""
+    """Map-style dataset (a torch DataLoader takes it as is): item -> (C, H, W) float32 image,
+    (n, 5) float32 labels (class, cx, cy, w, h normalised to W and H). H = W = s, except with
+    ``rect`` (not augmented only): the frame letterboxed as inference runs it (views.rect_shape:
+    long side s, short side up to a multiple of 32; infer.py). frame_size: long side frames are
+    resized to (default s; larger: augmented samples are crops, module docstring)."""
 
     def __init__(
         self,
@@ -124,8 +126,12 @@ class DetectionData:
         hyp: dict,
         seed: int = 0,
         frame_size: int | None = None,
+        rect: bool = False,
     ) -> None:
         self.refs, self.view, self.size, self.augment = refs, view, int(img_size), augment
+        if rect and augment:
+            raise DetectorError("rectangular letterbox is for validation data (augment off)")
+        self.rect = rect
         self.frame_size = int(frame_size or img_size)
         if self.frame_size < self.size:
             raise DetectorError(f"frame size {self.frame_size} below the input size {self.size}")
@@ -185,7 +191,8 @@ class DetectionData:
             img, boxes = self._mosaic(i, rng)
         else:
             im, boxes = self._window(i, rng) if self.augment else self.load(i)
-            img, _, (dx, dy) = letterbox(im, self.size)  # scale 1: load() resized already
+            shape = rect_shape(*im.shape[:2], self.size) if self.rect else self.size
+            img, _, (dx, dy) = letterbox(im, shape)  # scale 1: load() resized already
             boxes[:, [0, 2]] += dx
             boxes[:, [1, 3]] += dy
             if self.augment:
@@ -198,13 +205,13 @@ class DetectionData:
             if rng.random() < hyp["flipud"]:
                 img = img[::-1]
                 boxes[:, [1, 3]] = self.size - boxes[:, [3, 1]]
-        s = float(self.size)
+        hh, ww = (float(v) for v in img.shape[:2])
         labels = np.zeros((len(boxes), 5), np.float32)
         if len(boxes):
-            labels[:, 1] = (boxes[:, 0] + boxes[:, 2]) / 2 / s
-            labels[:, 2] = (boxes[:, 1] + boxes[:, 3]) / 2 / s
-            labels[:, 3] = (boxes[:, 2] - boxes[:, 0]) / s
-            labels[:, 4] = (boxes[:, 3] - boxes[:, 1]) / s
+            labels[:, 1] = (boxes[:, 0] + boxes[:, 2]) / 2 / ww
+            labels[:, 2] = (boxes[:, 1] + boxes[:, 3]) / 2 / hh
+            labels[:, 3] = (boxes[:, 2] - boxes[:, 0]) / ww
+            labels[:, 4] = (boxes[:, 3] - boxes[:, 1]) / hh
         return np.ascontiguousarray(img.transpose(2, 0, 1), dtype=np.float32), labels
 
     def _mosaic(self, i: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -13,8 +13,8 @@ ramp tau 2000 updates) is what is validated, saved and exported. ``optimizer="ad
 
 Native-resolution crops (``frame`` > ``img``, ours, data.py): frames are resized to a long side
 of ``frame``, training samples are img x img windows/mosaics of them, and validation runs on the
-whole frame letterboxed to ``frame`` x ``frame`` (inference after export: rectangular, long side
-``frame``, infer.py). The loss gains follow the
+whole frame letterboxed as the exported model runs it (rectangular: long side ``frame``, short
+side up to a multiple of 32, infer.py; square before session 9). The loss gains follow the
 training input size ``img`` (YOLOv5's obj gain (img/640)^2 keeps the per-cell objectness gradient
 that of a 640 image: BCE is a mean over img^2 / stride^2 cells).
 
@@ -205,33 +205,44 @@ def training_boxes_wh(data) -> np.ndarray:
 
 
 def evaluate_torch(model, data, batch: int = 16, conf: float = 0.001, iou: float = 0.6) -> dict:
-    """mAP etc. (metrics.summarise) of a torch model on a non-augmented DetectionData."""
+    """mAP etc. (metrics.summarise) of a torch model on a non-augmented DetectionData (square
+    or rectangular items; a batch runs once per input shape in it)."""
     import torch
 
-    from hsuav.trackers.detector.infer import postprocess
-    from hsuav.trackers.detector.metrics import ImageResult, summarise
+    from hsuav.trackers.detector.metrics import summarise
 
     model.eval()
     images = []
     with torch.no_grad():
         for start in range(0, len(data), batch):
             items = [data[i] for i in range(start, min(start + batch, len(data)))]
-            out = model(torch.from_numpy(np.stack([it[0] for it in items]))).numpy()
-            for rows, (_, lab) in zip(out, items):
-                xyxy, scores = postprocess(rows, conf, iou)
-                s = data.size
-                gt = np.stack(
-                    [
-                        (lab[:, 1] - lab[:, 3] / 2) * s,
-                        (lab[:, 2] - lab[:, 4] / 2) * s,
-                        lab[:, 3] * s,
-                        lab[:, 4] * s,
-                    ],
-                    1,
-                )
-                dets = np.concatenate([xyxy[:, :2], xyxy[:, 2:] - xyxy[:, :2]], 1)
-                images.append(ImageResult(gt, dets, scores))
+            for shape in dict.fromkeys(it[0].shape for it in items):  # one run per input shape
+                same = [it for it in items if it[0].shape == shape]
+                out = model(torch.from_numpy(np.stack([it[0] for it in same]))).numpy()
+                images += [
+                    _image_result(rows, lab, shape, conf, iou) for rows, (_, lab) in zip(out, same)
+                ]
     return summarise(images)
+
+
+def _image_result(rows, lab, shape, conf: float, iou: float):
+    """ImageResult of one (C, H, W) input: decoded rows vs labels normalised to W and H."""
+    from hsuav.trackers.detector.infer import postprocess
+    from hsuav.trackers.detector.metrics import ImageResult
+
+    hh, ww = shape[1:]
+    xyxy, scores = postprocess(rows, conf, iou)
+    gt = np.stack(
+        [
+            (lab[:, 1] - lab[:, 3] / 2) * ww,
+            (lab[:, 2] - lab[:, 4] / 2) * hh,
+            lab[:, 3] * ww,
+            lab[:, 4] * hh,
+        ],
+        1,
+    )
+    dets = np.concatenate([xyxy[:, :2], xyxy[:, 2:] - xyxy[:, :2]], 1)
+    return ImageResult(gt, dets, scores)
 
 
 def _log(out: Path, line: str) -> None:
@@ -313,7 +324,8 @@ def train(
     hyp = dict(config.hyp)
     fs = config.frame_size
     train_data = DetectionData(train_refs, config.view, config.img, True, hyp, config.seed, fs)
-    val_data = DetectionData(val_refs, config.view, fs, False, hyp, config.seed)
+    # validated as the exported model runs: whole frames, rectangular letterbox (infer.py)
+    val_data = DetectionData(val_refs, config.view, fs, False, hyp, config.seed, rect=True)
     train_data.preload()
     val_data.preload()
     if ckpt is not None:
