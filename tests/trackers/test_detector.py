@@ -283,3 +283,26 @@ def test_init_fine_tunes_from_a_checkpoint_and_refuses_foreign_files(
     with pytest.raises(DetectorError, match="YOLOv5n with 3 input channels, this run trains"):
         train(_config(tiny_det_dataset, init=str(src), size="s"), tmp_path / "x")
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("tau", [2000.0, 50.0])
+def test_ema_ramp_follows_its_tau(tau):
+    """ModelEMA of weights that grow by 1 per update (w_k = k): it follows YOLOv5's ramp
+    d_k = 0.9999 (1 - exp(-k / tau)), ema_k = d_k ema_(k-1) + (1 - d_k) k. After a 325-update
+    run (runs/det7's length) tau 2000 lags the weights by under one update (no averaging),
+    tau 50 by tens of updates (an average over the last epochs)."""
+    from hsuav.trackers.detector.train import ModelEMA
+
+    model = torch.nn.Linear(1, 1, bias=False)
+    torch.nn.init.zeros_(model.weight)
+    ema = ModelEMA(model, tau=tau)
+    want, n = 0.0, 325
+    for k in range(1, n + 1):
+        torch.nn.init.constant_(model.weight, float(k))
+        ema.update(model)
+        d = 0.9999 * (1 - np.exp(-k / tau))
+        want = d * want + (1 - d) * k
+    got = ema.ema.weight.item()
+    assert got == pytest.approx(want, rel=1e-5)
+    assert (n - got < 1.0) if tau == 2000.0 else (n - got > 20.0)
+    assert HYP_SCRATCH_LOW["ema_tau"] == 2000.0  # the published ramp stays the default

@@ -8,8 +8,9 @@ linear learning-rate decay from lr0 = 0.01 to lr0 x lrf (lrf 0.01), warm-up over
 max(3 epochs, 100 iterations) - capped here at half of all iterations so that a short CPU run
 is not all warm-up - with bias lr from 0.1 and momentum from 0.8; loss gains box 0.05,
 obj 1.0 x (img / 640)^2, cls 0.5, scaled by 3 / levels; EMA of the weights (decay 0.9999,
-ramp tau 2000 updates) is what is validated, saved and exported. ``optimizer="adam"`` is v6.0's
-``--adam`` (Adam, betas (momentum, 0.999), same groups and schedule; lr0 is then usually 1e-3).
+ramp tau 2000 updates; hyp ``ema_tau``) is what is validated, saved and exported.
+``optimizer="adam"`` is v6.0's ``--adam`` (Adam, betas (momentum, 0.999), same groups and
+schedule; lr0 is then usually 1e-3).
 
 Native-resolution crops (``frame`` > ``img``, ours, data.py): frames are resized to a long side
 of ``frame``, training samples are img x img windows/mosaics of them, and validation runs on the
@@ -64,6 +65,10 @@ HYP_SCRATCH_LOW = {
     "flipud": 0.0,
     "fliplr": 0.5,
     "mosaic": 1.0,
+    # ours: YOLOv5's ModelEMA ramp (decay 0.9999 x (1 - exp(-updates / tau))), a hyp so that a
+    # short run can shorten it: at tau 2000 a 60-epoch run here (325 updates) ends at decay 0.15,
+    # i.e. the "EMA" is the last weights (measured on runs/det7: val mAP@0.5 0.273 vs 0.274)
+    "ema_tau": 2000.0,
 }
 
 
@@ -349,7 +354,7 @@ def train(
     accumulate = max(round(nbs / config.batch), 1)
     weight_decay = hyp["weight_decay"] * config.batch * accumulate / nbs
     opt = build_optimizer(model, hyp, weight_decay, config.optimizer)
-    ema = ModelEMA(model)
+    ema = ModelEMA(model, tau=hyp["ema_tau"])
     history: list[dict] = []
     start_epoch, best_fitness = 0, -1.0
     if ckpt is not None:
