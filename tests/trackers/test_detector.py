@@ -305,4 +305,4 @@ def test_ema_ramp_follows_its_tau(tau):
     got = ema.ema.weight.item()
     assert got == pytest.approx(want, rel=1e-5)
     assert (n - got < 1.0) if tau == 2000.0 else (n - got > 20.0)
-    assert HYP_SCRATCH_LOW["ema_tau"] == 2000.0  # the published ramp stays the default
+    assert (HYP_SCRATCH_LOW["ema_tau"], HYP_SCRATCH_LOW["ema_decay"]) == (2000.0, 0.9999)

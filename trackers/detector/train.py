@@ -8,7 +8,7 @@ linear learning-rate decay from lr0 = 0.01 to lr0 x lrf (lrf 0.01), warm-up over
 max(3 epochs, 100 iterations) - capped here at half of all iterations so that a short CPU run
 is not all warm-up - with bias lr from 0.1 and momentum from 0.8; loss gains box 0.05,
 obj 1.0 x (img / 640)^2, cls 0.5, scaled by 3 / levels; EMA of the weights (decay 0.9999,
-ramp tau 2000 updates; hyp ``ema_tau``) is what is validated, saved and exported.
+ramp tau 2000 updates; hyps ``ema_decay``, ``ema_tau``) is what is validated, saved and exported.
 ``optimizer="adam"`` is v6.0's ``--adam`` (Adam, betas (momentum, 0.999), same groups and
 schedule; lr0 is then usually 1e-3).
 
@@ -65,10 +65,12 @@ HYP_SCRATCH_LOW = {
     "flipud": 0.0,
     "fliplr": 0.5,
     "mosaic": 1.0,
-    # ours: YOLOv5's ModelEMA ramp (decay 0.9999 x (1 - exp(-updates / tau))), a hyp so that a
+    # ours: YOLOv5's ModelEMA (decay ema_decay x (1 - exp(-updates / ema_tau))) as hyps so that a
     # short run can shorten it: at tau 2000 a 60-epoch run here (325 updates) ends at decay 0.15,
-    # i.e. the "EMA" is the last weights (measured on runs/det7: val mAP@0.5 0.273 vs 0.274)
+    # i.e. the "EMA" is the last weights (measured on runs/det7: val mAP@0.5 0.273 vs 0.274);
+    # ema_decay caps the window (1 / (1 - decay) updates; 10,000 at YOLOv5's 0.9999)
     "ema_tau": 2000.0,
+    "ema_decay": 0.9999,
 }
 
 
@@ -354,7 +356,7 @@ def train(
     accumulate = max(round(nbs / config.batch), 1)
     weight_decay = hyp["weight_decay"] * config.batch * accumulate / nbs
     opt = build_optimizer(model, hyp, weight_decay, config.optimizer)
-    ema = ModelEMA(model, tau=hyp["ema_tau"])
+    ema = ModelEMA(model, decay=hyp["ema_decay"], tau=hyp["ema_tau"])
     history: list[dict] = []
     start_epoch, best_fitness = 0, -1.0
     if ckpt is not None:
