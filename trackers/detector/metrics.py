@@ -92,7 +92,26 @@ def average_precision(
 ) -> tuple[np.ndarray, dict]:
     """AP per IoU threshold ((T,), NaN when no ground truth counts) and the operating point."""
     thresholds = np.asarray(thresholds, np.float64)
-    parts = [_match_image(im, thresholds, area_rng, max_dets) for im in images]
+    return precision_from_matches(match_images(images, thresholds, area_rng, max_dets), thresholds)
+
+
+def match_images(
+    images: list[ImageResult],
+    thresholds=IOU_THRESHOLDS,
+    area_rng: tuple[float, float] = (0.0, 1e10),
+    max_dets: int = 100,
+) -> list[tuple]:
+    """Each image's matching (pycocotools evaluateImg), once: a bootstrap over images then
+    resamples these lists instead of matching again (precision_from_matches)."""
+    thresholds = np.asarray(thresholds, np.float64)
+    return [_match_image(im, thresholds, area_rng, max_dets) for im in images]
+
+
+def precision_from_matches(
+    parts: list[tuple], thresholds=IOU_THRESHOLDS
+) -> tuple[np.ndarray, dict]:
+    """average_precision from match_images' per-image results (any resample of them)."""
+    thresholds = np.asarray(thresholds, np.float64)
     n_gt = sum(p[3] for p in parts)
     if not parts or n_gt == 0:
         return np.full(len(thresholds), np.nan), {"precision": np.nan, "recall": np.nan, "conf": 0}
