@@ -4,8 +4,9 @@ and the measurement of the rendering noise that remains (meta.json, `hsuav senso
 
 Seeds: frame k, sub-frame j of a sequence with seed S renders with s = S * 1000003 + 4096 k +
 4 j (uint32, multiple of 4): cube s, pan s + 1, hires s + 3; the independent second draw of
-the noise measurement adds 2^30. Light passes render with s itself (RenderQuality.pass_seeds
-"common") or derive their own (render.pass_seed).
+the noise measurement adds 2^30, the noise check's box-steering draw 2^31. Light passes render
+with s itself (RenderQuality.pass_seeds "common") or derive their own (render.pass_seed); a
+mover box i adds 0x2545F491 (i + 1) to its sensor's s (StaticBackground.render).
 """
 
 from __future__ import annotations
@@ -26,9 +27,12 @@ def render_frame(
     draw: int,
     on_subframe=None,
     still: bool | None = None,
+    steer: bool | None = None,
 ) -> dict:
     """{kind: (film, clean-background half difference or None)} of frame k, averaged over
-    its sub-frames. `draw` 0 is the recorded estimate, 1 an independent one (noise check).
+    its sub-frames. `draw` 0 is the recorded estimate, 1 an independent one (noise check);
+    `steer`: whether this draw's touched pixels choose the next frame's mover boxes
+    (mover_window; default: draw 0 does).
     on_subframe(t) runs after the world has moved to each sub-frame time (ground truth).
     `still` forces the mode (False: plain even on a still pose; True: the control variate at
     frame k's pose); None: the world's choice (World.still_keys)."""
@@ -40,6 +44,10 @@ def render_frame(
     elif still and key is None:
         key = pose_key(*world.pointing.look_at(times[0]))
     out: dict[str, list] = {}
+    movers = None
+    if key is not None and r.quality.mover_boxes:
+        movers = world.static.mover_window(key)
+    touched = []  # (cube pixels the movers touched, shift) per sub-frame
     for j, t in enumerate(times):
         world.apply(t, k)
         if on_subframe is not None:
@@ -47,12 +55,19 @@ def render_frame(
         # seeds differ per frame, sub-frame, sequence and draw: MC noise is not frozen
         s = (seed * 1000003 + 4096 * k + 4 * j + 0x40000000 * draw) & 0xFFFFFFFC
         shift = world.pointing.image_shift(t)
+        # chosen before this draw: the last recorded draw's touched pixels and the target's
+        # ground truth box (mover_window: the choice must not depend on this draw's noise)
+        boxes = movers.boxes(shift, [world.truth_box(t, k)]) if movers is not None else None
         for i, kind in enumerate(kinds):
             si = (s + (0, 1, 3)[i]) & 0xFFFFFFFF  # cube s, pan s + 1, hires s + 3
             if key is None:
                 film, diff = r.render(kind, si, m), None
             else:
-                film, diff = world.static.render(kind, si, key, m, clean_seed=seed, shift=shift)
+                film, diff, hit = world.static.render(
+                    kind, si, key, m, clean_seed=seed, shift=shift, boxes=boxes
+                )
+                if kind == "cube":
+                    touched.append((hit, shift))
             if kind == "pan":
                 film = film[..., 0]
                 diff = diff[..., 0] if diff is not None else None
@@ -60,6 +75,8 @@ def render_frame(
             acc[0] = film if acc[0] is None else acc[0] + film
             if diff is not None:  # sub-frames at different shifts see different clean blocks
                 acc[1] = diff if acc[1] is None else acc[1] + diff
+    if movers is not None and (draw == 0 if steer is None else steer):
+        movers.update(touched)
     inv = np.float32(1.0 / m)
     return {k: (v[0] * inv, None if v[1] is None else v[1] * inv) for k, v in out.items()}
 
@@ -214,6 +231,8 @@ def scene_noise(
             w.static.prepare(w.still_keys[k], ("cube", "pan"), seed)
             extra["clean_background_s"] = time.perf_counter() - t0
             extra["window_area"] = w.static.window(w.still_keys[k]).area(width, height)
+            if quality.mover_boxes:  # a frame before it: its touched pixels steer the boxes
+                render_frame(w, k, times, seed, ("cube", "pan"), 2, still=True, steer=True)
         films = render_frame(w, k, times, seed, ("cube", "pan"), 0, still=still)
         t0 = time.perf_counter()
         other = render_frame(w, k, times, seed, ("cube", "pan"), 1, still=still)

@@ -395,6 +395,16 @@ class ScenePlan:
         background must cover (computed with still_keys)."""
         return dict(self._shift_windows)
 
+    def pose_exposure(self) -> dict[tuple, tuple[float, float]]:
+        """{still pose key: (signal gain, sun scale)}, each the largest over the pose's frames
+        (signal_gain, sun_factor): the brightest frame a clean background serves, where its
+        noise against the sensor's is largest (the clean-background count measures there)."""
+        out: dict[tuple, tuple[float, float]] = {}
+        for k, key in self.still_keys.items():
+            g, s = out.get(key, (0.0, 0.0))
+            out[key] = (max(g, self.signal_gain(k)), max(s, float(self.sun_factor[k])))
+        return out
+
     def frame_time(self, k: int) -> float:
         return k / self.fps
 

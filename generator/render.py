@@ -117,7 +117,22 @@ class RenderQuality(BaseModel):
     )
     background_spp: int = Field(256, ge=1, description="clean background: spp per render")
     background_renders: int = Field(
-        2, ge=1, description="clean background: renders per half (two halves, their mean)"
+        2,
+        ge=1,
+        description="clean background: renders per half (two halves, their mean); with a "
+        "budget_p95 the most per half (static_background.clean_renders sets the count)",
+    )
+    background_pilot: int = Field(
+        2, ge=1, description="clean background with a budget: the pilot's renders per half"
+    )
+    mover_boxes: bool = Field(
+        False,
+        description="control-variate frames: render the difference again at spp / "
+        "mover_divisor in boxes around the movers (hsuav.generator.mover_window)",
+    )
+    mover_divisor: int = Field(1, ge=1, description="mover boxes render each pass at spp / this")
+    mover_margin_px: int = Field(
+        4, ge=0, description="mover boxes: band-grid pixels around what the movers touched"
     )
     budget_p95: float | None = Field(None, gt=0, description="stated p95 of MC std / sensor std")
     pass_seeds: Literal["common", "independent"] = Field(
@@ -142,11 +157,21 @@ class RenderQuality(BaseModel):
             )
         if self.light == "split" and not (self.cube_sky_spp and self.pan_sky_spp):
             raise ValueError("light 'split' needs a sky pass: cube_sky_spp and pan_sky_spp >= 1")
+        if self.mover_boxes and not self.static_background:
+            raise ValueError("mover_boxes refine control-variate frames: set static_background")
+        if self.budget_p95 is not None and self.background_pilot > self.background_renders:
+            raise ValueError(
+                f"background_pilot ({self.background_pilot}) exceeds background_renders "
+                f"({self.background_renders}), the most renders per half"
+            )
         counts = {f: getattr(self, f) for f in SPP_FIELDS}
         if self.static_background:
             counts |= {f"{f} / still_divisor": getattr(self, f) // self.still_divisor
                        for f in SPP_FIELDS if getattr(self, f)}  # fmt: skip
             counts["background_spp"] = self.background_spp
+        if self.mover_boxes:
+            counts |= {f"{f} / mover_divisor": getattr(self, f) // self.mover_divisor
+                       for f in SPP_FIELDS if getattr(self, f)}  # fmt: skip
             counts["background_spp / 4 (pan; cube on a half-pixel grid)"] = self.background_spp // 4
         for what, n in counts.items():
             try:
@@ -200,9 +225,11 @@ class RenderQuality(BaseModel):
 # equal counts; ldsampler beats independent (3x lower MC std), multijitter and stratified at 64
 # spp. Control-variate frames (every frame of a sequence whose shifts stay within
 # plan.MAX_WINDOW_AREA): the p95 follows the clean background's own noise (building 128x68:
-# 0.39 / 0.28 / 0.20 with 2 / 4 / 8 renders per half). With session 5-7's building clutter 8
-# renders per half left building still frames at 0.24-0.38 (96x51, two sequences), hence 16 for
-# `default` and `spectral`, and 64 for `high` (1/sqrt scaling toward 0.1).
+# 0.39 / 0.28 / 0.20 with 2 / 4 / 8 renders per half). A fixed count left some poses over the
+# budget and spent too much on others (16 per half: tile 0.35 and glass 0.31, sky 0.01-0.1;
+# 96x51, two sequences, session 8), so with a budget the count is measured per pose
+# (static_background.StaticBackground.clean_renders: a pilot of background_pilot renders per
+# half, then as many as its p95 says, at most background_renders).
 PRESETS: dict[str, dict[str, Any]] = {
     # the published default before the light split: one scene, both emitters, ldsampler 256
     "legacy": dict(light="combined", cube_sun_spp=256, cube_sky_spp=0, pan_sun_spp=16,
@@ -213,19 +240,18 @@ PRESETS: dict[str, dict[str, Any]] = {
                   pan_sky_spp=1, max_depth=3, pass_seeds="independent"),
     "default": dict(cube_sun_spp=64, cube_sky_spp=64, pan_sun_spp=16, pan_sky_spp=16,
                     static_background=True, still_divisor=4, background_spp=256,
-                    background_renders=16, budget_p95=0.3),
+                    mover_boxes=True, background_renders=64, background_pilot=2, budget_p95=0.3),
     "high": dict(cube_sun_spp=256, cube_sky_spp=256, pan_sun_spp=64, pan_sky_spp=64,
                  static_background=True, still_divisor=4, background_spp=256,
-                 background_renders=64, budget_p95=0.1),
+                 mover_boxes=True, background_renders=256, background_pilot=4, budget_p95=0.1),
     # ours: hsuav.generator.spectral_path, 4 wavelength quads per path on the cube (16
     # wavelengths), 1 on the pan, whose noise is path geometry: with the cube's p95 halved the
     # pan at 16 + 16 held the worst p95 of a moving frame, hence 64 + 64. The clean background
-    # keeps default's renders per half: with 4 the pan's still-frame p95 rose to 0.25-0.28
-    # (building, tile, glass; docs/generator.md has the measurements)
+    # follows default's rule (its count measured per pose against the budget)
     "spectral": dict(cube_sun_spp=64, cube_sky_spp=64, pan_sun_spp=64, pan_sky_spp=64,
                      static_background=True, still_divisor=4, background_spp=256,
-                     background_renders=16, budget_p95=0.3, integrator="spectral_path",
-                     quads=4),
+                     mover_boxes=True, background_renders=64, background_pilot=2, budget_p95=0.3,
+                     integrator="spectral_path", quads=4),
 }  # fmt: skip
 QUALITY_NAMES = tuple(PRESETS)
 

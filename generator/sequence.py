@@ -116,6 +116,22 @@ def preview_cube(world, times: list[float], seed: int) -> np.ndarray:
         r.quality = q
 
 
+def clean_background_record(world) -> list[dict]:
+    """meta.json's account of the clean backgrounds: per still pose (in order of its first
+    frame), the frames it serves, its window in frame areas and, per sensor, the renders per
+    half it took and its own measured p95 (StaticBackground.clean_renders)."""
+    cfg = world.cam.config
+    static = world.static
+    out = []
+    for key in dict.fromkeys(world.still_keys.values()):
+        out.append({
+            "frames": sum(v == key for v in world.still_keys.values()),
+            "window_area": round(static.window(key).area(cfg.width, cfg.height), 4),
+            **static.records.get(key, {}),
+        })  # fmt: skip
+    return out
+
+
 def render_world(
     root: Path,
     world,
@@ -280,6 +296,8 @@ def render_world(
         record = noise_record(r.quality, measured, counts)
         mc_cov = record.pop("mc_cov_dn2")
         writer.meta["render"].update(record)
+        if world.static is not None:
+            writer.meta["render"]["clean_background"] = clean_background_record(world)
         writer.meta["exposure"] = ae.meta() | {
             "preview_spp_divisor": PREVIEW_DIVISOR if ae.mode != "fixed" else None
         }

@@ -2,7 +2,8 @@
 
 For a camera pose that several frames share, the background scenes (the same light passes and
 shapes without the moving UAV and distractors) are rendered once with many samples
-(RenderQuality.background_spp x 2 halves x background_renders): B_hi. Each frame then renders
+(RenderQuality.background_spp x 2 halves x a count that meets the preset's noise budget,
+StaticBackground.clean_renders): B_hi. Each frame then renders
 the full scene F_lo and the background scene B_lo at the frame's counts / still_divisor with
 the same seed, and takes, per light pass,
 
@@ -35,11 +36,14 @@ difference D_hi = (h1 - h2) / 2 has the variance of B_hi.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from hsuav.generator.camera import render_noise
+from hsuav.generator.mover_window import Box, MoverWindow
 from hsuav.generator.render import (
     HONOURED,
     CameraPose,
@@ -49,6 +53,16 @@ from hsuav.generator.render import (
     check_count,
     window_sensor,
 )
+
+CLEAN_QUANTILE = 99.0
+CLEAN_SHARE = 0.9
+"""The clean background's own CLEAN_QUANTILE-th percentile of MC std / sensor std (worst band)
+is aimed at CLEAN_SHARE x the preset's budget (a 95th percentile over the frame's pixels):
+then at most 1 % of a frame's pixels exceed the budget through the clean background, and the
+other 4 % are left to the pixels the movers touch, whose low-sample difference F_lo - B_lo is
+far noisier (tile 96x51, default, session 9: the UAV and the 5 x 5 window of the noise
+estimate around it were 3.5 % of the frame; a clean background aimed at 0.8 x budget at the
+95th percentile left 4 % of other pixels over, and the frame at 0.32)."""
 
 MAX_LANES = 24 * 2**20
 """Most samples one clean-background render call traces at once (pixels x spp): a full-size
@@ -117,12 +131,17 @@ class StaticBackground:
         shapes: dict[str, Any],
         moving: list[str],
         windows: dict[tuple, ShiftWindow] | None = None,
+        exposure: dict[tuple, tuple[float, float]] | None = None,
     ) -> None:
         """`windows`: {pose key: the window its frames' image shifts cover}
-        (ScenePlan.shift_windows); a pose without one covers the unshifted frame."""
+        (ScenePlan.shift_windows); a pose without one covers the unshifted frame.
+        `exposure`: {pose key: (signal gain, sun scale)}, the largest of its frames
+        (ScenePlan.signal_gain, sun_factor; default (1, 1)): the budget count measures there."""
         self.mi = mi
         self.full = full
         self.windows = dict(windows or {})
+        self.exposure = dict(exposure or {})
+        self.records: dict[tuple, dict[str, dict]] = {}  # clean_renders' record per pose, kind
         self._sensors: dict[tuple, tuple[list[Any], int]] = {}
         static = {k: v for k, v in shapes.items() if k not in set(moving)}
         # the movers' own glowing parts (position lights) move with them: not background
@@ -132,6 +151,8 @@ class StaticBackground:
             hires="hires" in full.sensor_kinds,
         )  # fmt: skip
         self._clean: dict[tuple, dict[tuple[str, str], tuple[np.ndarray, np.ndarray]]] = {}
+        self._box_sensors: dict[tuple, tuple[Any, Any]] = {}
+        self._movers: dict[tuple, MoverWindow] = {}
         self._at: tuple | None = None  # (pose key, shift) the background renderer is at
 
     def _point(self, key: tuple, shift=(0.0, 0.0)) -> None:
@@ -181,18 +202,15 @@ class StaticBackground:
             self._sensors[(key, kind)] = (sensors, spp)
         return self._sensors[(key, kind)]
 
-    def _clean_for(self, key: tuple, kind: str, which: str, seed: int):
-        """(B_hi, D_hi) of sensor `kind`, light pass `which`, pose `key` over its whole window
-        (grid: per_px film pixels per band-grid pixel): rendered once."""
-        per_pose = self._clean.setdefault(key, {})
-        if (kind, which) not in per_pose:
-            bg = self.background  # the window sensors carry the pose: bg's camera stays put
-            sensors, spp = self._window_sensors(key, kind)
-            n = self.full.quality.background_renders
-            halves = []
+    def _render_into(self, key, kind, seed, sums, start: int, stop: int) -> None:
+        """Add renders start..stop-1 of each half and light pass of pose `key`'s clean
+        background of `kind` to `sums` ({pass: [half 0 sum, half 1 sum]}). Render j of half
+        h has its own seed, whatever the count it ends at: a count is a prefix of one stream."""
+        sensors, spp = self._window_sensors(key, kind)
+        bg = self.background  # the window sensors carry the pose: bg's camera stays put
+        for which in self.full.pass_names():
             for h in range(2):
-                acc = None
-                for j in range(n):
+                for j in range(start, stop):
                     s = (seed * 7919 + 0x10001 * (2 * j + h) + 0x3C6EF35F) & 0xFFFFFFFF
                     # tile i renders with its own seed: the tiles' pixel indices repeat, and
                     # one seed would repeat their noise pattern
@@ -201,9 +219,77 @@ class StaticBackground:
                         for i, sensor in enumerate(sensors)
                     ]
                     img = tiles[0] if len(tiles) == 1 else np.concatenate(tiles, axis=0)
-                    acc = img if acc is None else acc + img
-                halves.append(acc / np.float32(n))
-            per_pose[(kind, which)] = ((halves[0] + halves[1]) / 2, (halves[0] - halves[1]) / 2)
+                    acc = sums.setdefault(which, [None, None])
+                    acc[h] = img if acc[h] is None else acc[h] + img
+
+    def _quantile(self, key: tuple, kind: str, sums, n: int) -> float:
+        """The CLEAN_QUANTILE-th percentile of MC std / sensor std (render_noise.film_quantile)
+        of B_hi at n renders per half on the pixels of `kind`, at the brightest exposure and
+        sun of the pose's frames (MC std / sensor std grows with the signal as about its
+        square root)."""
+        gain, sun = self.exposure.get(key, (1.0, 1.0))
+        _, sub = self.grid(key, kind)
+        inv = np.float32(1.0 / n)
+        mean, diff = 0.0, 0.0
+        for which, (h0, h1) in sums.items():
+            w = np.float32(sun if which == "sun" else 1.0)
+            mean = mean + (h0 + h1) * (inv * w / 2)
+            diff = diff + (h0 - h1) * (inv * w / 2)
+        if sub > 1:  # a frame pixel is a sub x sub block of the window's grid
+            rows, cols = mean.shape[0] // sub, mean.shape[1] // sub
+            mean, diff = (
+                x.reshape(rows, sub, cols, sub, -1).mean(axis=(1, 3), dtype=np.float32)
+                for x in (mean, diff)
+            )
+        if kind == "pan":
+            mean, diff = mean[..., 0], diff[..., 0]
+        # var(D_hi) = var(B_hi); render_noise takes differences of twice the variance
+        d = diff * np.float32(np.sqrt(2.0))
+        return render_noise.film_quantile(self.full.cam, kind, mean, [d], gain, CLEAN_QUANTILE)
+
+    def clean_renders(self, key: tuple, kind: str, seed: int, sums) -> dict:
+        """Render pose `key`'s clean background of `kind` into `sums` and return its record.
+
+        Without a budget (RenderQuality.budget_p95 None): background_renders per half. With
+        one, a two-stage count (Stein 1945, Ann. Math. Stat. 16, 243: a pilot sets the sample
+        size that reaches a stated precision): background_pilot renders per half n0, their
+        measured percentile p0 through the sensor model (_quantile), then n = ceil(n0 (p0 /
+        target)^2) renders per half in all (MC std falls as 1/sqrt(n) over independent
+        renders), at least the pilot's and at most background_renders, with target =
+        CLEAN_SHARE x budget. The pilot's renders are kept. The count is a function of one
+        frame-wide statistic over every pixel, so any one pixel's own noise barely moves it;
+        it is set once, never re-tested, so no stopping rule chases a lucky draw."""
+        q = self.full.quality
+        if q.budget_p95 is None:
+            self._render_into(key, kind, seed, sums, 0, q.background_renders)
+            return {"renders_per_half": q.background_renders}
+        n0 = q.background_pilot
+        self._render_into(key, kind, seed, sums, 0, n0)
+        p0 = self._quantile(key, kind, sums, n0)
+        target = CLEAN_SHARE * q.budget_p95
+        n = min(max(math.ceil(n0 * (p0 / target) ** 2), n0), q.background_renders)
+        self._render_into(key, kind, seed, sums, n0, n)
+        return {
+            "renders_per_half": n,
+            "percentile": CLEAN_QUANTILE,
+            "pilot": round(p0, 4),
+            "achieved": round(self._quantile(key, kind, sums, n) if n > n0 else p0, 4),
+            "target": round(target, 4),
+            "capped": bool(n == q.background_renders and n0 * (p0 / target) ** 2 > n),
+        }
+
+    def _clean_for(self, key: tuple, kind: str, which: str, seed: int):
+        """(B_hi, D_hi) of sensor `kind`, light pass `which`, pose `key` over its whole window
+        (grid: per_px film pixels per band-grid pixel): rendered once, for every pass."""
+        per_pose = self._clean.setdefault(key, {})
+        if (kind, which) not in per_pose:
+            sums: dict[str, list] = {}
+            record = self.clean_renders(key, kind, seed, sums)
+            self.records.setdefault(key, {})[kind] = record
+            inv = np.float32(1.0 / record["renders_per_half"])
+            for w, (h0, h1) in sums.items():
+                h0, h1 = h0 * inv, h1 * inv
+                per_pose[(kind, w)] = ((h0 + h1) / 2, (h0 - h1) / 2)
         return per_pose[(kind, which)]
 
     def clean_at(self, key: tuple, kind: str, which: str, seed: int, shift=(0.0, 0.0)):
@@ -237,6 +323,40 @@ class StaticBackground:
             for which in self.full.pass_names():
                 self._clean_for(key, kind, which, seed)
 
+    def mover_window(self, key: tuple) -> MoverWindow:
+        """Pose `key`'s mover boxes (hsuav.generator.mover_window), kept across its frames."""
+        if key not in self._movers:
+            cfg = self.full.cam.config
+            self._movers[key] = MoverWindow(
+                cfg.width, cfg.height, self.full.quality.mover_margin_px
+            )
+        return self._movers[key]
+
+    def _box_sensor(self, key: tuple, kind: str, box: Box, shift):
+        """A loaded window sensor of pose `key` that sees frame box `box` (band-grid pixels of
+        the frame at image shift `shift`) at the kind's resolution, at the pass count it is
+        used with: one sensor per film size, moved by its principal point (its kernel stays
+        compiled)."""
+        cfg = self.full.cam.config
+        w, h = box[2] - box[0], box[3] - box[1]
+        if (key, kind, w, h) not in self._box_sensors:
+            scale = 1 if kind == "cube" else cfg.pan_scale
+            pose = CameraPose(key[:3], key[3:6], key[6:])
+            q = self.full.quality
+            spp = q.passes(kind)[self.full.pass_names()[0]] // q.mover_divisor
+            d = window_sensor(self.mi, self.full.cam, pose, kind, (0, 0, w, h), scale,
+                              q.sampler, max(spp, 1))  # fmt: skip
+            sensor = self.mi.load_dict(d)
+            self._box_sensors[(key, kind, w, h)] = (sensor, self.mi.traverse(sensor))
+        sensor, params = self._box_sensors[(key, kind, w, h)]
+        x0, y0 = box[0] + float(shift[0]), box[1] + float(shift[1])
+        # window_sensor's principal point: the window's centre against the frame's, in window
+        # widths
+        params["principal_point_offset_x"] = (x0 + w / 2.0 - cfg.width / 2.0) / w
+        params["principal_point_offset_y"] = (y0 + h / 2.0 - cfg.height / 2.0) / h
+        params.update()
+        return sensor
+
     def render(
         self,
         kind: str,
@@ -245,19 +365,51 @@ class StaticBackground:
         subframes: int = 1,
         clean_seed: int = 0,
         shift=(0.0, 0.0),
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(F, D_hi) of sensor `kind`: the control-variate estimate and the clean
+        boxes: list[Box] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(F, D_hi, touched) of sensor `kind`: the control-variate estimate and the clean
         background's half difference (MC noise: var(D_hi) = var(B_hi)), both summed over
-        the light passes with the current sun scale. The full renderer must be at `key` and
-        image shift `shift` (band-grid pixels)."""
+        the light passes with the current sun scale, and the (H, W) pixels whose difference
+        F_lo - B_lo was non-zero in some pass. The full renderer must be at `key` and image
+        shift `shift` (band-grid pixels). `boxes` (band-grid pixels of this frame,
+        hsuav.generator.mover_window, chosen before this draw): the difference is rendered
+        again there at the pass's count / mover_divisor with its own seed, and each pixel
+        takes the sample-weighted mean of its estimates (both unbiased, independent)."""
         est, diff = {}, {}
         self._point(key, shift)
+        q = self.full.quality
+        scale = 1 if kind == "cube" else self.full.cam.config.pan_scale
+        touched = None
         for which in self.full.pass_names():
             b_hi, d_hi = self.clean_at(key, kind, which, clean_seed, shift)
-            q = self.full.quality
             n = q.subframe_spp(kind, which, subframes, still_divisor(q, kind, which))
             f_lo = self.full.render_pass(kind, which, seed, spp=n)
             b_lo = self.background.render_pass(kind, which, seed, spp=n)
-            est[which] = b_hi + (f_lo - b_lo)
+            d = f_lo - b_lo
+            hit = np.any(d != 0, axis=-1)
+            if boxes:
+                nb = q.subframe_spp(kind, which, subframes, q.mover_divisor)
+                acc, weight = d * np.float32(n), np.full(d.shape[:2], float(n), np.float32)
+                for i, box in enumerate(boxes):
+                    sensor = self._box_sensor(key, kind, box, shift)
+                    sb = (seed + 0x2545F491 * (i + 1)) & 0xFFFFFFFF
+                    db = self.full.render_pass(kind, which, sb, nb, sensor)
+                    db -= self.background.render_pass(kind, which, sb, nb, sensor)
+                    # the box's part inside the frame, in the kind's pixels
+                    c0, r0, c1, r1 = (v * scale for v in box)
+                    fr = (
+                        slice(max(r0, 0), min(r1, d.shape[0])),
+                        slice(max(c0, 0), min(c1, d.shape[1])),
+                    )
+                    br = (
+                        slice(fr[0].start - r0, fr[0].stop - r0),
+                        slice(fr[1].start - c0, fr[1].stop - c0),
+                    )
+                    acc[fr] += db[br] * np.float32(nb)
+                    weight[fr] += nb
+                    hit[fr] |= np.any(db[br] != 0, axis=-1)
+                d = acc / weight[..., None]
+            touched = hit if touched is None else touched | hit
+            est[which] = b_hi + d
             diff[which] = d_hi
-        return self.full.combine(est), self.full.combine(diff)
+        return self.full.combine(est), self.full.combine(diff), touched

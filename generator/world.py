@@ -61,6 +61,7 @@ class World(ScenePlan):
                 self.shapes,
                 self.moving_names,
                 self.shift_windows(),
+                self.pose_exposure(),
             )  # fmt: skip
             if self.still_keys
             else None

@@ -119,6 +119,24 @@ def ratio_of_differences(
     )
 
 
+def film_quantile(
+    cam: SpectralCamera,
+    kind: str,
+    mean: np.ndarray,
+    diffs: list[np.ndarray],
+    gain: float = 1.0,
+    q: float = 95.0,
+) -> float:
+    """The budget figure of one sensor's film at percentile `q` from the same inputs as
+    ratio_of_differences: the worst virtual band's q-th percentile over pixels of MC std /
+    sensor std for 'cube' or 'hires' ((H, W, 25) positions), the pan's for 'pan' ((Hp, Wp)
+    or (Hp, Wp, 1)). At q = 95 it is NoiseRatio.bands_p95 / pan_p95."""
+    if kind == "pan":
+        return float(np.percentile(_pan_ratio(cam, mean, diffs, gain), q))
+    r = _band_ratio(cam, mean, diffs, gain)[0].reshape(-1, 25)
+    return float(np.percentile(r, q, axis=0).max())
+
+
 def band_ratio_map(
     cam: SpectralCamera, cube_mean: np.ndarray, cube_diffs: list[np.ndarray], gain: float = 1.0
 ) -> np.ndarray:
