@@ -60,7 +60,11 @@ from hsuav.identity import IdentityError
 # tracking is an image shift too (its frames take the control variate while the shift window
 # stays within plan.MAX_WINDOW_AREA frames); default and spectral render 16 clean-background
 # renders per half (was 8), high 64 (was 32).
-OUTPUT_VERSION = 6
+# 7, session 9: at presets with a budget (default, high, spectral) the clean background's render
+# count is measured per pose (StaticBackground.clean_renders) and control-variate frames render
+# the difference again at the full count in boxes around the movers (mover_window.py); draft
+# and legacy frames, and so tests/data/tiny.yaml's fingerprint, are unchanged.
+OUTPUT_VERSION = 7
 FIELD = "generator_output_version"  # the key in dataset.json, meta.json, identities, baselines
 
 
