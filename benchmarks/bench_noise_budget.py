@@ -244,9 +244,11 @@ def main() -> None:
                         if q.budget_p95 is None
                         else f"{'ok' if p95 <= q.budget_p95 else 'OVER'} <= {q.budget_p95}"
                     )
+                    n = r.get("clean_renders")
+                    clean = f"  clean renders/half {n}" if n else ""
                     print(f"{bg:<10}{name:<9}{seed:>5} {mode:<8}{r['bands_median']:>10.3f}"
                           f"{r['bands_p95']:>10.3f}{r['pan_median']:>9.3f}{r['pan_p95']:>9.3f}"
-                          f"{s:>9.2f}  {verdict}", flush=True)  # fmt: skip
+                          f"{s:>9.2f}  {verdict}{clean}", flush=True)  # fmt: skip
 
     def weights_of(name: str) -> dict:
         return weights if RenderQuality.preset(name).static_background else {"moving": 1.0}

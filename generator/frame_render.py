@@ -209,8 +209,9 @@ def scene_noise(
     middle of a pan with tripod shake, SHIFTED_EVENTS: the control variate at an image shift,
     its clean background over the pan's whole window). Each entry: NoiseRatio.to_dict() plus
     'frame_s' (seconds per frame, kernels compiled), 'shift_px' (the frame's image shift) and
-    for 'still' and 'shifted' 'clean_background_s' (the once-per-pose clean render) and
-    'window_area' (its window in frame areas: its cost scales with it)."""
+    for 'still' and 'shifted' 'clean_background_s' (the once-per-pose clean render),
+    'window_area' (its window in frame areas: its cost scales with it) and 'clean_renders'
+    ({sensor: renders per half}, StaticBackground.clean_renders)."""
     import time
 
     world = noise_world(mi, background, quality, width, height, seed)
@@ -231,6 +232,10 @@ def scene_noise(
             w.static.prepare(w.still_keys[k], ("cube", "pan"), seed)
             extra["clean_background_s"] = time.perf_counter() - t0
             extra["window_area"] = w.static.window(w.still_keys[k]).area(width, height)
+            extra["clean_renders"] = {
+                kind: rec["renders_per_half"]
+                for kind, rec in w.static.records[w.still_keys[k]].items()
+            }
             if quality.mover_boxes:  # a frame before it: its touched pixels steer the boxes
                 render_frame(w, k, times, seed, ("cube", "pan"), 2, still=True, steer=True)
         films = render_frame(w, k, times, seed, ("cube", "pan"), 0, still=still)
