@@ -178,6 +178,12 @@ def _scene_check(background: str, q, w: int, h: int, as_json: bool) -> None:
             if "clean_background_s" in r
             else ""
         )
+        if r.get("clean_renders"):
+            extra += (
+                " (renders per half: "
+                + ", ".join(f"{kind} {n}" for kind, n in r["clean_renders"].items())
+                + ")"
+            )
         console.print(
             f"{mode}: worst p95 {worst:.3f}{verdict}; {r['frame_s']:.2f} s per frame{extra}"
         )
