@@ -61,3 +61,40 @@ def test_a_pilot_above_the_most_renders_is_refused():
     with pytest.raises(ValueError, match="background_pilot"):
         _quality(budget=0.3, renders=2, pilot=4)
     _quality(budget=None, renders=1, pilot=2)  # no budget: the pilot is not used
+
+
+@pytest.mark.render
+def test_a_rendered_sequence_records_its_clean_background_and_mover_boxes(tmp_path):
+    import json
+
+    from hsuav.generator.plan import MIN_STILL
+    from hsuav.generator.sequence import render_world
+    from hsuav.generator.specs import Event, SequencePlan, load_background, load_dataset
+    from hsuav.generator.world import World
+
+    mi = mitsuba_setup.load()
+    spec = load_dataset("tests/data/tiny.yaml")
+    spec = spec.model_copy(
+        update={"camera": spec.camera.model_copy(update={"width": 32, "height": 18})}
+    )
+    plan = SequencePlan(
+        id="cv", background="sky", frames=MIN_STILL, seed=3, uav_type="quadcopter",
+        waypoints=[(0.0, -0.1, 0.0, 60.0), (0.12, 0.1, 0.0, 60.0)],
+        events=[Event(type="exposure_step", start=1, end=1, params={"factor": 2.0})],
+    )  # fmt: skip
+    q = _quality(budget=1.0, renders=8).model_copy(update={"mover_boxes": True})
+    world = World(mi, plan, spec, load_background("backgrounds/sky.yaml"), q)
+    (key,) = set(world.still_keys.values())
+    # the count is measured at the pose's brightest frame: the exposure step's
+    assert world.pose_exposure() == {key: (2.0, 1.0)}
+    render_world(
+        tmp_path, world, {"background": "sky"}, spec.outputs.model_copy(update={"hires": False})
+    )
+    meta = json.loads((tmp_path / "sequences" / "cv" / "meta.json").read_text())
+    (pose,) = meta["render"]["clean_background"]
+    assert pose["frames"] == MIN_STILL and pose["window_area"] == 1.0
+    for kind in ("cube", "pan"):
+        rec = pose[kind]
+        assert 1 <= rec["renders_per_half"] <= 8 and rec["target"] == pytest.approx(0.9)
+        assert rec["achieved"] <= rec["target"] * 1.1 or rec["capped"]
+    assert meta["render"]["noise"]["still"]["frames"] == MIN_STILL
