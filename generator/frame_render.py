@@ -31,7 +31,7 @@ def render_frame(
 ) -> dict:
     """{kind: (film, clean-background half difference or None)} of frame k, averaged over
     its sub-frames. `draw` 0 is the recorded estimate, 1 an independent one (noise check);
-    `steer`: whether this draw's touched pixels choose the next frame's mover boxes
+    `steer`: whether this draw's touched pixels choose later frames' mover tiles
     (mover_window; default: draw 0 does).
     on_subframe(t) runs after the world has moved to each sub-frame time (ground truth).
     `still` forces the mode (False: plain even on a still pose; True: the control variate at
@@ -55,9 +55,9 @@ def render_frame(
         # seeds differ per frame, sub-frame, sequence and draw: MC noise is not frozen
         s = (seed * 1000003 + 4096 * k + 4 * j + 0x40000000 * draw) & 0xFFFFFFFC
         shift = world.pointing.image_shift(t)
-        # chosen before this draw: the last recorded draw's touched pixels and the target's
-        # ground truth box (mover_window: the choice must not depend on this draw's noise)
-        boxes = movers.boxes(shift, [world.truth_box(t, k)]) if movers is not None else None
+        # chosen before this draw: an earlier frame's touched pixels and the target's ground
+        # truth box (mover_window: the choice must not depend on this draw's noise)
+        boxes = movers.tiles(k, shift, [world.truth_box(t, k)]) if movers is not None else None
         for i, kind in enumerate(kinds):
             si = (s + (0, 1, 3)[i]) & 0xFFFFFFFF  # cube s, pan s + 1, hires s + 3
             if key is None:
@@ -76,7 +76,7 @@ def render_frame(
             if diff is not None:  # sub-frames at different shifts see different clean blocks
                 acc[1] = diff if acc[1] is None else acc[1] + diff
     if movers is not None and (draw == 0 if steer is None else steer):
-        movers.update(touched)
+        movers.update(k, touched)
     inv = np.float32(1.0 / m)
     return {k: (v[0] * inv, None if v[1] is None else v[1] * inv) for k, v in out.items()}
 
@@ -224,6 +224,8 @@ def scene_noise(
         if mode == "shifted":
             w = noise_world(mi, background, quality, width, height, seed, SHIFTED_EVENTS)
             k = MIN_STILL // 2
+        elif mode == "still" and quality.mover_boxes:
+            k = 1  # frame 0 steers its mover tiles, as a sequence's previous frame does
         times = w.subframe_times(k)
         extra = {"shift_px": list(w.pointing.image_shift(times[0]))}
         if still:
@@ -236,8 +238,9 @@ def scene_noise(
                 kind: rec["renders_per_half"]
                 for kind, rec in w.static.records[w.still_keys[k]].items()
             }
-            if quality.mover_boxes:  # a frame before it: its touched pixels steer the boxes
-                render_frame(w, k, times, seed, ("cube", "pan"), 2, still=True, steer=True)
+            if quality.mover_boxes:  # the frame before it steers its tiles, as in a sequence
+                before = w.subframe_times(k - 1)
+                render_frame(w, k - 1, before, seed, ("cube", "pan"), 2, still=True, steer=True)
         films = render_frame(w, k, times, seed, ("cube", "pan"), 0, still=still)
         t0 = time.perf_counter()
         other = render_frame(w, k, times, seed, ("cube", "pan"), 1, still=still)

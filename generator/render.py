@@ -169,10 +169,17 @@ class RenderQuality(BaseModel):
             counts |= {f"{f} / still_divisor": getattr(self, f) // self.still_divisor
                        for f in SPP_FIELDS if getattr(self, f)}  # fmt: skip
             counts["background_spp"] = self.background_spp
-        if self.mover_boxes:
-            counts |= {f"{f} / mover_divisor": getattr(self, f) // self.mover_divisor
-                       for f in SPP_FIELDS if getattr(self, f)}  # fmt: skip
             counts["background_spp / 4 (pan; cube on a half-pixel grid)"] = self.background_spp // 4
+        if self.mover_boxes:
+            for f in SPP_FIELDS:
+                n = getattr(self, f)
+                if n and n // self.mover_divisor < 1:
+                    raise ValueError(
+                        f"render quality '{self.name}': mover boxes would render {f} = {n} at "
+                        f"{n} / mover_divisor {self.mover_divisor} = 0 samples"
+                    )
+                if n:
+                    counts[f"{f} / mover_divisor"] = n // self.mover_divisor
         for what, n in counts.items():
             try:
                 check_count(self.sampler, n, f"render quality '{self.name}' {what}")

@@ -324,7 +324,7 @@ class StaticBackground:
                 self._clean_for(key, kind, which, seed)
 
     def mover_window(self, key: tuple) -> MoverWindow:
-        """Pose `key`'s mover boxes (hsuav.generator.mover_window), kept across its frames."""
+        """Pose `key`'s mover tiles (hsuav.generator.mover_window), kept across its frames."""
         if key not in self._movers:
             cfg = self.full.cam.config
             self._movers[key] = MoverWindow(
@@ -371,10 +371,10 @@ class StaticBackground:
         background's half difference (MC noise: var(D_hi) = var(B_hi)), both summed over
         the light passes with the current sun scale, and the (H, W) pixels whose difference
         F_lo - B_lo was non-zero in some pass. The full renderer must be at `key` and image
-        shift `shift` (band-grid pixels). `boxes` (band-grid pixels of this frame,
-        hsuav.generator.mover_window, chosen before this draw): the difference is rendered
-        again there at the pass's count / mover_divisor with its own seed, and each pixel
-        takes the sample-weighted mean of its estimates (both unbiased, independent)."""
+        shift `shift` (band-grid pixels). `boxes` (the mover tiles, band-grid pixels of this
+        frame, hsuav.generator.mover_window, chosen before this draw): the difference is
+        rendered again in each at the pass's count / mover_divisor with its own seed, and each
+        pixel takes the sample-weighted mean of its estimates (both unbiased, independent)."""
         est, diff = {}, {}
         self._point(key, shift)
         q = self.full.quality

@@ -10,8 +10,8 @@ import pytest
 
 from hsuav.boxes import Box
 from hsuav.generator import mitsuba_setup
-from hsuav.generator.mover_window import MoverWindow, merge_boxes, quantise
-from hsuav.generator.render import RenderQuality
+from hsuav.generator.mover_window import MAX_SHARE, MoverWindow, tile_size
+from hsuav.generator.render import CameraPose, RenderQuality, window_sensor
 from tests.generator.test_image_shift import _ray_direction
 from tests.generator.test_render import _shadow_mirror_scene
 
@@ -20,22 +20,22 @@ Q = RenderQuality(sampler="independent", cube_sun_spp=16, cube_sky_spp=16, pan_s
                   background_renders=1, mover_boxes=True, mover_margin_px=1)  # fmt: skip
 
 
-def test_boxes_follow_the_image_shift_and_merge_when_near():
-    mw = MoverWindow(48, 24, margin=2)
+def test_tiles_follow_the_image_shift_and_the_truth_box():
+    assert (tile_size(409), tile_size(204), tile_size(96)) == (32, 16, 8)
+    mw = MoverWindow(48, 24, margin=2, tile=8)
     touched = np.zeros((24, 48), bool)
     touched[10:12, 20:23] = True  # grown by 2: (18, 8, 25, 14) at shift (1, -1)
-    mw.update([(touched, (1.0, -1.0))])
+    mw.update(0, [(touched, (1.0, -1.0))])
+    assert mw.tiles(0) == []  # frame 0's other draws see what frame 0's first draw saw
     # window (19, 7, 26, 13); at shift (2.5, 0.5) the frame sees it at (16.5, 6.5, 23.5, 12.5)
-    assert mw.boxes((2.5, 0.5)) == [quantise((16, 6, 24, 13))] == [(16, 5, 24, 13)]
-    assert quantise((0, 0, 9, 3)) == (-4, -3, 12, 5)
-    # a truth box next to it joins it, one far away stays apart, one outside the frame drops
-    near, far = Box(20.0, 12.0, 2.0, 2.0), Box(40.0, 1.0, 2.0, 2.0)
-    got = mw.boxes((1.0, -1.0), [near, far, Box(60.0, 1.0, 2.0, 2.0)])
-    assert len(got) == 2 and all((b[2] - b[0]) % 8 == 0 and (b[3] - b[1]) % 8 == 0 for b in got)
-    # four boxes, three at most: the pair whose union adds least area joins (36 px, the two
-    # in the top row), then no union is within 1.5x its parts
-    assert merge_boxes([(0, 0, 2, 2), (10, 10, 12, 12), (20, 0, 22, 2), (30, 30, 31, 31)], 3) \
-        == [(10, 10, 12, 12), (30, 30, 31, 31), (0, 0, 22, 2)]  # fmt: skip
+    assert mw.tiles(1, (2.5, 0.5)) == [(16, 0, 24, 8), (16, 8, 24, 16)]
+    # at shift (1, -1) the touched box is at (18, 8, 25, 14): cells (2, 1) and (3, 1); a truth
+    # box at (40, 1) grown by 2 meets cells (4, 0) and (5, 0); one outside the frame none
+    got = mw.tiles(1, (1.0, -1.0), [Box(40.0, 1.0, 2.0, 2.0), Box(60.0, 1.0, 2.0, 2.0)])
+    assert got == [(16, 8, 24, 16), (24, 8, 32, 16), (32, 0, 40, 8), (40, 0, 48, 8)]
+    # at most a quarter of the 6 x 3 cells: truth cells by area, then the touched ones
+    got = mw.tiles(2, (1.0, -1.0), [Box(0.0, 0.0, 48.0, 24.0)])
+    assert len(got) == math.ceil(MAX_SHARE * 18) == 5
 
 
 @pytest.mark.render
@@ -55,6 +55,15 @@ def test_a_moved_box_sensor_sees_the_frames_pixels():
                 a = _ray_direction(mi, frame, (box[0] + i) / cfg.width, (box[1] + j) / cfg.height)
                 b = _ray_direction(mi, sensor, i / 16, j / 8)
                 np.testing.assert_allclose(a, b, atol=2e-6)
+        # moved back by its principal point, it renders what a new sensor there renders
+        box = (8, 4, 24, 12)
+        moved = sb._box_sensor(key, kind, box, (0.0, 0.0))
+        pose = CameraPose(key[:3], key[3:6], key[6:])
+        fresh = mi.load_dict(window_sensor(mi, full.cam, pose, kind, box, scale, "independent", 4))
+        scene = sb.background.scenes["sun"]
+        a = np.array(mi.render(scene, sensor=moved, seed=5, spp=4))
+        b = np.array(mi.render(scene, sensor=fresh, seed=5, spp=4))
+        np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.render
@@ -63,8 +72,8 @@ def test_mover_boxes_keep_the_control_variate_unbiased_and_cut_its_noise():
     full, sb, key = _shadow_mirror_scene(mi, Q)
     _, _, hit = sb.render("cube", 3, key, clean_seed=9)  # a pilot draw: where the target acts
     mw = sb.mover_window(key)
-    mw.update([(hit, (0.0, 0.0))])
-    boxes = mw.boxes()
+    mw.update(0, [(hit, (0.0, 0.0))])
+    boxes = mw.tiles(1)
     assert boxes and sum((b[2] - b[0]) * (b[3] - b[1]) for b in boxes) < 48 * 24
     seeds = range(10, 22)
     boxed = [sb.render("cube", s, key, clean_seed=9, boxes=boxes)[0].sum(-1) for s in seeds]
