@@ -111,8 +111,17 @@ class World(ScenePlan):
         self, mover: Mover, t: float, k: int, threshold: float = uav.TRUTH_OPACITY
     ) -> list[tuple[np.ndarray, np.ndarray | None]]:
         """The mover's parts at t as ground truth counts them over frame k's exposure
-        (hsuav.generator.disc_truth.counted)."""
-        return disc_truth.counted(mover, t, self.frame_time(k), self.exposure_s(k), threshold)
+        (hsuav.generator.disc_truth.counted). Kept for the latest (t, k, exposure): a
+        sub-frame's mask, boxes, silhouette and mover tiles all ask for the same parts."""
+        at = (float(t), int(k), self.exposure_s(k))
+        if getattr(self, "_counted_at", None) != at:
+            self._counted_at, self._counted_memo = at, {}
+        key = (id(mover), float(threshold))
+        if key not in self._counted_memo:
+            self._counted_memo[key] = disc_truth.counted(
+                mover, t, self.frame_time(k), self.exposure_s(k), threshold
+            )
+        return self._counted_memo[key]
 
     def _truth_box(self, mover: Mover, t: float, k: int, proj) -> Box | None:
         return proj.amodal_box(disc_truth.box_points(mover, self._counted(mover, t, k)))
