@@ -295,8 +295,10 @@ def exposure_event_frames(meta: dict, n_frames: int) -> np.ndarray:
     is frames start ... start + ceil(n) - 1, n = ln(ln SETTLED / ln f) / ln(1 - alpha).
     Saturation in these frames is the event's, not the AE's failure."""
     out = np.zeros(n_frames, bool)
+    from hsuav.generator.plan import EXPOSURE_STEP_FACTOR  # the generator's own default
+
     step = next((e for e in _events(meta) if e.get("type") == "exposure_step"), None)
-    f = float(step.get("params", {}).get("factor", 2.0)) if step else 1.0
+    f = float(step.get("params", {}).get("factor", EXPOSURE_STEP_FACTOR)) if step else 1.0
     if f <= SETTLED:
         return out
     exposure = meta.get("exposure", {})

@@ -53,6 +53,7 @@ from hsuav.generator.trajectory import (
     waypoints_to_world,
 )
 
+EXPOSURE_STEP_FACTOR = 2.0  # an exposure_step event's factor when its params give none
 MIN_STILL = 8  # frames a camera pose must hold to get a clean background of its own
 MAX_WINDOW_AREA = 4.0
 """Largest clean-background window, in frame areas (a tracking sequence's shifts can sweep far):
@@ -210,7 +211,9 @@ class ScenePlan:
         self.exposure_factor = np.ones(self.n_frames)
         step = _event(ev, "exposure_step")
         if step is not None:
-            self.exposure_factor[step.start :] = float(step.params.get("factor", 2.0))
+            self.exposure_factor[step.start :] = float(
+                step.params.get("factor", EXPOSURE_STEP_FACTOR)
+            )
         self.sun_factor = np.ones(self.n_frames)
         ill = _event(ev, "illumination")
         if ill is not None:
