@@ -236,9 +236,12 @@ class StaticBackground:
             mean = mean + (h0 + h1) * (inv * w / 2)
             diff = diff + (h0 - h1) * (inv * w / 2)
         if sub > 1:  # a frame pixel is a sub x sub block of the window's grid
+            # (a window edge may sit on a half pixel: the last odd row or column is left out)
             rows, cols = mean.shape[0] // sub, mean.shape[1] // sub
             mean, diff = (
-                x.reshape(rows, sub, cols, sub, -1).mean(axis=(1, 3), dtype=np.float32)
+                x[: rows * sub, : cols * sub]
+                .reshape(rows, sub, cols, sub, -1)
+                .mean(axis=(1, 3), dtype=np.float32)
                 for x in (mean, diff)
             )
         if kind == "pan":

@@ -11,6 +11,7 @@ import pytest
 from hsuav.generator import mitsuba_setup
 from hsuav.generator.render import RenderQuality
 from hsuav.generator.static_background import CLEAN_SHARE
+from tests.generator.test_image_shift import WINDOW
 from tests.generator.test_render import _shadow_mirror_scene
 
 
@@ -21,10 +22,20 @@ def _quality(budget: float | None, renders: int, pilot: int = 1) -> RenderQualit
                          budget_p95=budget)  # fmt: skip
 
 
-def _clean(mi, q: RenderQuality):
-    _, sb, key = _shadow_mirror_scene(mi, q)
+def _clean(mi, q: RenderQuality, windows=None):
+    _, sb, key = _shadow_mirror_scene(mi, q, windows)
     films = {p: sb._clean_for(key, "cube", p, 9) for p in ("sun", "sky")}
     return films, sb.records[key]["cube"]
+
+
+@pytest.mark.render
+def test_the_count_is_measured_on_a_half_pixel_window():
+    # the cube on a 2 x 2 sub-pixel grid over a window whose edges sit on half pixels (101 x
+    # 53 film pixels): its frame pixels are the whole blocks
+    mi = mitsuba_setup.load()
+    films, rec = _clean(mi, _quality(budget=100.0, renders=4), WINDOW)
+    assert films["sun"][0].shape[:2] == (53, 101)
+    assert rec["renders_per_half"] == 1 and rec["pilot"] > 0
 
 
 @pytest.mark.render
