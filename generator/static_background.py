@@ -132,15 +132,18 @@ class StaticBackground:
         moving: list[str],
         windows: dict[tuple, ShiftWindow] | None = None,
         exposure: dict[tuple, tuple[float, float]] | None = None,
+        mover_tile: int | None = None,
     ) -> None:
         """`windows`: {pose key: the window its frames' image shifts cover}
         (ScenePlan.shift_windows); a pose without one covers the unshifted frame.
         `exposure`: {pose key: (signal gain, sun scale)}, the largest of its frames
-        (ScenePlan.signal_gain, sun_factor; default (1, 1)): the budget count measures there."""
+        (ScenePlan.signal_gain, sun_factor; default (1, 1)): the budget count measures there.
+        `mover_tile`: the side of the mover tiles, band-grid pixels (mover_window.tile_side)."""
         self.mi = mi
         self.full = full
         self.windows = dict(windows or {})
         self.exposure = dict(exposure or {})
+        self.mover_tile = mover_tile  # mover tile side (mover_window.tile_side; None: default)
         self.records: dict[tuple, dict[str, dict]] = {}  # clean_renders' record per pose, kind
         self._sensors: dict[tuple, tuple[list[Any], int]] = {}
         static = {k: v for k, v in shapes.items() if k not in set(moving)}
@@ -331,7 +334,7 @@ class StaticBackground:
         if key not in self._movers:
             cfg = self.full.cam.config
             self._movers[key] = MoverWindow(
-                cfg.width, cfg.height, self.full.quality.mover_margin_px
+                cfg.width, cfg.height, self.full.quality.mover_margin_px, self.mover_tile
             )
         return self._movers[key]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from hsuav.boxes import Box
-from hsuav.generator import disc_truth, plan_mitsuba, uav
+from hsuav.generator import disc_truth, mover_window, plan_mitsuba, uav
 from hsuav.generator import material_library as lib
 from hsuav.generator.plan import MIN_STILL, Mover, ScenePlan
 from hsuav.generator.render import CameraPose, Lights, RenderQuality, SceneRenderer
@@ -52,6 +52,9 @@ class World(ScenePlan):
             self.target.names,
             hires=spec.outputs.hires,
         )
+        self._exposure: dict[int, float] = {}
+        self._led_values: dict[str, np.ndarray] = {}
+        self._rendered: dict[str, np.ndarray] = {}  # each disc's vertices as apply drew them
         self.static = (
             StaticBackground(
                 mi,
@@ -62,14 +65,22 @@ class World(ScenePlan):
                 self.moving_names,
                 self.shift_windows(),
                 self.pose_exposure(),
+                self._mover_tile() if self.quality.mover_boxes else None,
             )  # fmt: skip
             if self.still_keys
             else None
         )
 
-        self._exposure: dict[int, float] = {}
-        self._led_values: dict[str, np.ndarray] = {}
-        self._rendered: dict[str, np.ndarray] = {}  # each disc's vertices as apply drew them
+    def _mover_tile(self) -> int:
+        """The mover tiles' side for this sequence (mover_window.tile_side): from the largest
+        side of the target's ground-truth box over its control-variate frames (mid-frame)."""
+        side = 0.0
+        for k in self.still_keys:
+            b = self.truth_box(self.frame_time(k), k)
+            if b is not None:
+                side = max(side, b.w, b.h)
+        cfg = self.cam.config
+        return mover_window.tile_side(cfg.width, side, self.quality.mover_margin_px)
 
     def set_exposure(self, k: int, exposure_s: float) -> None:
         """The exposure the camera uses for frame k (auto-exposure, hsuav.generator.sequence);

@@ -10,7 +10,7 @@ import pytest
 
 from hsuav.boxes import Box
 from hsuav.generator import mitsuba_setup
-from hsuav.generator.mover_window import MAX_SHARE, MoverWindow, tile_size
+from hsuav.generator.mover_window import MAX_SHARE, MAX_TILES, MoverWindow, tile_side, tile_size
 from hsuav.generator.render import CameraPose, RenderQuality, window_sensor
 from tests.generator.test_image_shift import _ray_direction
 from tests.generator.test_render import _shadow_mirror_scene
@@ -27,15 +27,22 @@ def test_tiles_follow_the_image_shift_and_the_truth_box():
     touched[10:12, 20:23] = True  # grown by 2: (18, 8, 25, 14) at shift (1, -1)
     mw.update(0, [(touched, (1.0, -1.0))])
     assert mw.tiles(0) == []  # frame 0's other draws see what frame 0's first draw saw
-    # window (19, 7, 26, 13); at shift (2.5, 0.5) the frame sees it at (16.5, 6.5, 23.5, 12.5)
-    assert mw.tiles(1, (2.5, 0.5)) == [(16, 0, 24, 8), (16, 8, 24, 16)]
-    # at shift (1, -1) the touched box is at (18, 8, 25, 14): cells (2, 1) and (3, 1); a truth
-    # box at (40, 1) grown by 2 meets cells (4, 0) and (5, 0); one outside the frame none
+    # window (19, 7, 26, 13); at shift (2.5, 0.5) the frame sees it at (16, 6, 24, 13): one
+    # tile centred on it
+    assert mw.tiles(1, (2.5, 0.5)) == [(16, 5, 24, 13)]
+    # the truth box first: (40, 1, 2, 2) grown by 2 and clipped to the frame is (38, 0, 44, 5),
+    # a tile centred on it; one outside the frame adds none; then the touched box, at shift
+    # (1, -1) at (18, 8, 25, 14)
     got = mw.tiles(1, (1.0, -1.0), [Box(40.0, 1.0, 2.0, 2.0), Box(60.0, 1.0, 2.0, 2.0)])
-    assert got == [(16, 8, 24, 16), (24, 8, 32, 16), (32, 0, 40, 8), (40, 0, 48, 8)]
-    # at most a quarter of the 6 x 3 cells: truth cells by area, then the touched ones
+    assert got == [(37, -2, 45, 6), (17, 7, 25, 15)]
+    # a box the tiles already cover adds none
+    assert mw.tiles(1, (1.0, -1.0), [Box(20.0, 10.0, 3.0, 2.0)]) == [(17, 7, 25, 15)]
+    # at most MAX_TILES and a quarter of the frame
     got = mw.tiles(2, (1.0, -1.0), [Box(0.0, 0.0, 48.0, 24.0)])
-    assert len(got) == math.ceil(MAX_SHARE * 18) == 5
+    assert len(got) == min(MAX_TILES, math.floor(MAX_SHARE * 48 * 24 / 64)) == 4
+    # the side follows the target: its largest box side plus the margin twice, in 8-px steps
+    assert tile_side(409, 20.3, 4) == 32 and tile_side(96, 10.0, 4) == 24
+    assert tile_side(96, 200.0, 4) == 96
 
 
 @pytest.mark.render
