@@ -4,8 +4,9 @@ and the measurement of the rendering noise that remains (meta.json, `hsuav senso
 
 Seeds: frame k, sub-frame j of a sequence with seed S renders with s = S * 1000003 + 4096 k +
 4 j (uint32, multiple of 4): cube s, pan s + 1, hires s + 3; the independent second draw of
-the noise measurement adds 2^30. Light passes render with s itself (RenderQuality.pass_seeds
-"common") or derive their own (render.pass_seed).
+the noise measurement adds 2^30, the noise check's box-steering draw 2^31. Light passes render
+with s itself (RenderQuality.pass_seeds "common") or derive their own (render.pass_seed); a
+mover box i adds 0x2545F491 (i + 1) to its sensor's s (StaticBackground.render).
 """
 
 from __future__ import annotations
@@ -26,9 +27,12 @@ def render_frame(
     draw: int,
     on_subframe=None,
     still: bool | None = None,
+    steer: bool | None = None,
 ) -> dict:
     """{kind: (film, clean-background half difference or None)} of frame k, averaged over
-    its sub-frames. `draw` 0 is the recorded estimate, 1 an independent one (noise check).
+    its sub-frames. `draw` 0 is the recorded estimate, 1 an independent one (noise check);
+    `steer`: whether this draw's touched pixels choose later frames' mover tiles
+    (mover_window; default: draw 0 does).
     on_subframe(t) runs after the world has moved to each sub-frame time (ground truth).
     `still` forces the mode (False: plain even on a still pose; True: the control variate at
     frame k's pose); None: the world's choice (World.still_keys)."""
@@ -40,6 +44,10 @@ def render_frame(
     elif still and key is None:
         key = pose_key(*world.pointing.look_at(times[0]))
     out: dict[str, list] = {}
+    movers = None
+    if key is not None and r.quality.mover_boxes:
+        movers = world.static.mover_window(key)
+    touched = []  # (cube pixels the movers touched, shift) per sub-frame
     for j, t in enumerate(times):
         world.apply(t, k)
         if on_subframe is not None:
@@ -47,12 +55,19 @@ def render_frame(
         # seeds differ per frame, sub-frame, sequence and draw: MC noise is not frozen
         s = (seed * 1000003 + 4096 * k + 4 * j + 0x40000000 * draw) & 0xFFFFFFFC
         shift = world.pointing.image_shift(t)
+        # chosen before this draw: an earlier frame's touched pixels and the target's ground
+        # truth box (mover_window: the choice must not depend on this draw's noise)
+        boxes = movers.tiles(k, shift, [world.truth_box(t, k)]) if movers is not None else None
         for i, kind in enumerate(kinds):
             si = (s + (0, 1, 3)[i]) & 0xFFFFFFFF  # cube s, pan s + 1, hires s + 3
             if key is None:
                 film, diff = r.render(kind, si, m), None
             else:
-                film, diff = world.static.render(kind, si, key, m, clean_seed=seed, shift=shift)
+                film, diff, hit = world.static.render(
+                    kind, si, key, m, clean_seed=seed, shift=shift, boxes=boxes
+                )
+                if kind == "cube":
+                    touched.append((hit, shift))
             if kind == "pan":
                 film = film[..., 0]
                 diff = diff[..., 0] if diff is not None else None
@@ -60,6 +75,8 @@ def render_frame(
             acc[0] = film if acc[0] is None else acc[0] + film
             if diff is not None:  # sub-frames at different shifts see different clean blocks
                 acc[1] = diff if acc[1] is None else acc[1] + diff
+    if movers is not None and (draw == 0 if steer is None else steer):
+        movers.update(k, touched)
     inv = np.float32(1.0 / m)
     return {k: (v[0] * inv, None if v[1] is None else v[1] * inv) for k, v in out.items()}
 
@@ -192,8 +209,9 @@ def scene_noise(
     middle of a pan with tripod shake, SHIFTED_EVENTS: the control variate at an image shift,
     its clean background over the pan's whole window). Each entry: NoiseRatio.to_dict() plus
     'frame_s' (seconds per frame, kernels compiled), 'shift_px' (the frame's image shift) and
-    for 'still' and 'shifted' 'clean_background_s' (the once-per-pose clean render) and
-    'window_area' (its window in frame areas: its cost scales with it)."""
+    for 'still' and 'shifted' 'clean_background_s' (the once-per-pose clean render),
+    'window_area' (its window in frame areas: its cost scales with it) and 'clean_renders'
+    ({sensor: renders per half}, StaticBackground.clean_renders)."""
     import time
 
     world = noise_world(mi, background, quality, width, height, seed)
@@ -206,6 +224,8 @@ def scene_noise(
         if mode == "shifted":
             w = noise_world(mi, background, quality, width, height, seed, SHIFTED_EVENTS)
             k = MIN_STILL // 2
+        elif mode == "still" and quality.mover_boxes:
+            k = 1  # frame 0 steers its mover tiles, as a sequence's previous frame does
         times = w.subframe_times(k)
         extra = {"shift_px": list(w.pointing.image_shift(times[0]))}
         if still:
@@ -214,6 +234,13 @@ def scene_noise(
             w.static.prepare(w.still_keys[k], ("cube", "pan"), seed)
             extra["clean_background_s"] = time.perf_counter() - t0
             extra["window_area"] = w.static.window(w.still_keys[k]).area(width, height)
+            extra["clean_renders"] = {
+                kind: rec["renders_per_half"]
+                for kind, rec in w.static.records[w.still_keys[k]].items()
+            }
+            if quality.mover_boxes:  # the frame before it steers its tiles, as in a sequence
+                before = w.subframe_times(k - 1)
+                render_frame(w, k - 1, before, seed, ("cube", "pan"), 2, still=True, steer=True)
         films = render_frame(w, k, times, seed, ("cube", "pan"), 0, still=still)
         t0 = time.perf_counter()
         other = render_frame(w, k, times, seed, ("cube", "pan"), 1, still=still)

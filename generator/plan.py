@@ -53,6 +53,7 @@ from hsuav.generator.trajectory import (
     waypoints_to_world,
 )
 
+EXPOSURE_STEP_FACTOR = 2.0  # an exposure_step event's factor when its params give none
 MIN_STILL = 8  # frames a camera pose must hold to get a clean background of its own
 MAX_WINDOW_AREA = 4.0
 """Largest clean-background window, in frame areas (a tracking sequence's shifts can sweep far):
@@ -210,7 +211,9 @@ class ScenePlan:
         self.exposure_factor = np.ones(self.n_frames)
         step = _event(ev, "exposure_step")
         if step is not None:
-            self.exposure_factor[step.start :] = float(step.params.get("factor", 2.0))
+            self.exposure_factor[step.start :] = float(
+                step.params.get("factor", EXPOSURE_STEP_FACTOR)
+            )
         self.sun_factor = np.ones(self.n_frames)
         ill = _event(ev, "illumination")
         if ill is not None:
@@ -394,6 +397,16 @@ class ScenePlan:
         coordinates (x0 <= 0, x1 >= width), and the grid the shifts lie on: what its clean
         background must cover (computed with still_keys)."""
         return dict(self._shift_windows)
+
+    def pose_exposure(self) -> dict[tuple, tuple[float, float]]:
+        """{still pose key: (signal gain, sun scale)}, each the largest over the pose's frames
+        (signal_gain, sun_factor): the brightest frame a clean background serves, where its
+        noise against the sensor's is largest (the clean-background count measures there)."""
+        out: dict[tuple, tuple[float, float]] = {}
+        for k, key in self.still_keys.items():
+            g, s = out.get(key, (0.0, 0.0))
+            out[key] = (max(g, self.signal_gain(k)), max(s, float(self.sun_factor[k])))
+        return out
 
     def frame_time(self, k: int) -> float:
         return k / self.fps
