@@ -598,12 +598,14 @@ class SceneRenderer:
             dtype=np.float32,
         )
 
-    def combine(self, films: dict[str, np.ndarray]) -> np.ndarray:
-        """Sum of per-pass films, the sun pass scaled by the current sun scale."""
+    def combine(self, films: dict[str, np.ndarray], sun_scale: float | None = None) -> np.ndarray:
+        """Sum of per-pass films, the sun pass scaled by `sun_scale` (default: the current
+        sun scale)."""
+        scale = self.sun_scale if sun_scale is None else float(sun_scale)
         out = None
         for which, img in films.items():
-            if which == "sun" and self.sun_scale != 1.0:
-                img = img * np.float32(self.sun_scale)
+            if which == "sun" and scale != 1.0:
+                img = img * np.float32(scale)
             out = img if out is None else out + img
         return out
 

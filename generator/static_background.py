@@ -97,6 +97,17 @@ class ShiftWindow:
         return next(n for n in (1, 2, 4, 8) if float(self.step * scale * n).is_integer())
 
 
+def block_mean(img: np.ndarray, sub: int) -> np.ndarray:
+    """(rows // sub, cols // sub, C) means of the sub x sub blocks of a film (H, W, C), float32
+    (`img` itself when sub is 1). A window edge may sit on a half pixel: a last odd row or
+    column is left out."""
+    if sub <= 1:
+        return img
+    rows, cols = img.shape[0] // sub, img.shape[1] // sub
+    block = img[: rows * sub, : cols * sub].reshape(rows, sub, cols, sub, -1)
+    return block.mean(axis=(1, 3), dtype=np.float32)
+
+
 def background_spp(quality, kind: str) -> int:
     """Samples per clean-background render: background_spp for the cube grid, a quarter for
     the pan (its pixels are pan_scale^2 = 4 times as many and it is one broad band)."""
@@ -232,21 +243,11 @@ class StaticBackground:
         square root)."""
         gain, sun = self.exposure.get(key, (1.0, 1.0))
         _, sub = self.grid(key, kind)
-        inv = np.float32(1.0 / n)
-        mean, diff = 0.0, 0.0
-        for which, (h0, h1) in sums.items():
-            w = np.float32(sun if which == "sun" else 1.0)
-            mean = mean + (h0 + h1) * (inv * w / 2)
-            diff = diff + (h0 - h1) * (inv * w / 2)
-        if sub > 1:  # a frame pixel is a sub x sub block of the window's grid
-            # (a window edge may sit on a half pixel: the last odd row or column is left out)
-            rows, cols = mean.shape[0] // sub, mean.shape[1] // sub
-            mean, diff = (
-                x[: rows * sub, : cols * sub]
-                .reshape(rows, sub, cols, sub, -1)
-                .mean(axis=(1, 3), dtype=np.float32)
-                for x in (mean, diff)
-            )
+        half = np.float32(0.5 / n)
+        mean = self.full.combine({p: (h0 + h1) * half for p, (h0, h1) in sums.items()}, sun)
+        diff = self.full.combine({p: (h0 - h1) * half for p, (h0, h1) in sums.items()}, sun)
+        # a frame pixel is a sub x sub block of the window's grid
+        mean, diff = block_mean(mean, sub), block_mean(diff, sub)
         if kind == "pan":
             mean, diff = mean[..., 0], diff[..., 0]
         # var(D_hi) = var(B_hi); render_noise takes differences of twice the variance
@@ -317,10 +318,7 @@ class StaticBackground:
         h, w = (cfg.height, cfg.width) if kind == "cube" else self.full.cam.pan_shape
         out = []
         for img in (b_hi, d_hi):
-            block = img[r0 : r0 + h * sub, c0 : c0 + w * sub]
-            if sub > 1:
-                block = block.reshape(h, sub, w, sub, -1).mean(axis=(1, 3), dtype=np.float32)
-            out.append(block)
+            out.append(block_mean(img[r0 : r0 + h * sub, c0 : c0 + w * sub], sub))
         return out[0], out[1]
 
     def prepare(self, key: tuple, kinds: tuple[str, ...], seed: int) -> None:
@@ -375,8 +373,9 @@ class StaticBackground:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(F, D_hi, touched) of sensor `kind`: the control-variate estimate and the clean
         background's half difference (MC noise: var(D_hi) = var(B_hi)), both summed over
-        the light passes with the current sun scale, and the (H, W) pixels whose difference
-        F_lo - B_lo was non-zero in some pass. The full renderer must be at `key` and image
+        the light passes with the current sun scale, and for the cube the (H, W) pixels whose
+        difference F_lo - B_lo was non-zero in some pass (None for other sensors: the tiles
+        steer by the cube). The full renderer must be at `key` and image
         shift `shift` (band-grid pixels). `boxes` (the mover tiles, band-grid pixels of this
         frame, hsuav.generator.mover_window, chosen before this draw): the difference is
         rendered again in each at the pass's count / mover_divisor with its own seed, and each
@@ -392,7 +391,7 @@ class StaticBackground:
             f_lo = self.full.render_pass(kind, which, seed, spp=n)
             b_lo = self.background.render_pass(kind, which, seed, spp=n)
             d = f_lo - b_lo
-            hit = np.any(d != 0, axis=-1)
+            hit = np.any(d != 0, axis=-1) if kind == "cube" else None  # tiles steer by cube
             if boxes:
                 nb = q.subframe_spp(kind, which, subframes, q.mover_divisor)
                 acc, weight = d * np.float32(n), np.full(d.shape[:2], float(n), np.float32)
@@ -413,9 +412,11 @@ class StaticBackground:
                     )
                     acc[fr] += db[br] * np.float32(nb)
                     weight[fr] += nb
-                    hit[fr] |= np.any(db[br] != 0, axis=-1)
+                    if hit is not None:
+                        hit[fr] |= np.any(db[br] != 0, axis=-1)
                 d = acc / weight[..., None]
-            touched = hit if touched is None else touched | hit
+            if hit is not None:
+                touched = hit if touched is None else touched | hit
             est[which] = b_hi + d
             diff[which] = d_hi
         return self.full.combine(est), self.full.combine(diff), touched
