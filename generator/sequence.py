@@ -119,7 +119,7 @@ def preview_cube(world, times: list[float], seed: int) -> np.ndarray:
 def clean_background_record(world) -> list[dict]:
     """meta.json's account of the clean backgrounds: per still pose (in order of its first
     frame), the frames it serves, its window in frame areas and, per sensor, the renders per
-    half it took and its own measured p95 (StaticBackground.clean_renders)."""
+    half it took and its own measured percentile (StaticBackground.clean_renders)."""
     cfg = world.cam.config
     static = world.static
     out = []
